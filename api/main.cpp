@@ -1,0 +1,33 @@
+// `spreadsense`: one binary, one subcommand per job.
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "engine/cli.hpp"
+
+namespace {
+void usage() {
+  std::cerr << "usage: spreadsense <command> [options]\n"
+               "  scene --preset NAME              print a complete scene\n"
+               "  sim SCENE.json --out DIR [--threads N]\n"
+               "                                   run one scene, write DIR/result.json\n";
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    usage();
+    return ss::kExitInvalid;
+  }
+  const std::string cmd = argv[1];
+  std::vector<std::string> args(argv + 2, argv + argc);
+  if (cmd == "scene") return ss::cmd_scene(args);
+  if (cmd == "sim") return ss::cmd_sim(args);
+  if (cmd == "--help" || cmd == "-h" || cmd == "help") {
+    usage();
+    return ss::kExitOk;
+  }
+  std::cerr << "spreadsense: unknown command \"" << cmd << "\"\n";
+  usage();
+  return ss::kExitInvalid;
+}

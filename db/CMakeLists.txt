@@ -1,0 +1,8 @@
+file(GLOB SS_DB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(SS_DB_SOURCES)
+  add_library(ss_db STATIC ${SS_DB_SOURCES})
+  target_include_directories(ss_db PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(ss_db PUBLIC SQLite::SQLite3 nlohmann_json::nlohmann_json)
+else()
+  add_library(ss_db INTERFACE)
+endif()

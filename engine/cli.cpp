@@ -1,0 +1,160 @@
+#include "engine/cli.hpp"
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "engine/scene.hpp"
+
+namespace ss {
+
+std::string read_text_file(const std::string& path, const std::string& field) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw InputError(field, "cannot open \"" + path + "\": " + std::strerror(errno));
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+void write_file_atomic(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw std::runtime_error("cannot write \"" + tmp + "\": " + std::strerror(errno));
+    f << text;
+    f.flush();
+    if (!f) throw std::runtime_error("write failed for \"" + tmp + "\"");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error("cannot rename to \"" + path + "\": " + std::strerror(errno));
+  }
+}
+
+void make_dirs(const std::string& path) {
+  std::string cur;
+  std::stringstream ss(path);
+  std::string part;
+  if (!path.empty() && path[0] == '/') cur = "/";
+  while (std::getline(ss, part, '/')) {
+    if (part.empty()) continue;
+    cur += part + "/";
+    if (::mkdir(cur.c_str(), 0755) != 0 && errno != EEXIST)
+      throw std::runtime_error("cannot create directory \"" + cur + "\": " + std::strerror(errno));
+  }
+}
+
+namespace {
+
+json parse_json_text(const std::string& text, const std::string& source) {
+  try {
+    return json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw InputError(source, std::string("not valid JSON: ") + e.what());
+  }
+}
+
+void progress_bar(const Progress& p) {
+  const int width = 30;
+  const int filled = static_cast<int>(p.fraction * width);
+  std::fprintf(stderr, "\r[%.*s%*s] %5.1f%%  %-10s t=%.4g s  %.3g particle-steps/s  ETA %s   ",
+               filled, "##############################", width - filled, "", 100.0 * p.fraction,
+               p.phase.c_str(), p.sim_time_s, p.particle_steps_per_s,
+               p.eta_s < 0 ? "?" : (std::to_string(static_cast<int>(p.eta_s)) + " s").c_str());
+  std::fflush(stderr);
+}
+
+}  // namespace
+
+int cmd_scene(const std::vector<std::string>& args) {
+  std::string preset;
+  for (size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--preset" && i + 1 < args.size()) preset = args[++i];
+    else {
+      std::cerr << "usage: spreadsense scene --preset NAME\n";
+      return kExitInvalid;
+    }
+  }
+  if (preset.empty()) {
+    std::cerr << "usage: spreadsense scene --preset NAME   (presets:";
+    for (const auto& n : preset_names()) std::cerr << " " << n;
+    std::cerr << ")\n";
+    return kExitInvalid;
+  }
+  try {
+    json j = preset_scene(preset);
+    parse_scene(j);  // a preset must always be a valid scene
+    std::cout << j.dump(2) << "\n";
+    return kExitOk;
+  } catch (const InputError& e) {
+    std::cerr << "spreadsense scene: " << e.what() << "\n";
+    return kExitInvalid;
+  }
+}
+
+int cmd_sim(const std::vector<std::string>& args) {
+  std::string scene_path, out_dir;
+  int threads = 1;
+  bool quiet = false;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "--out" && i + 1 < args.size()) out_dir = args[++i];
+    else if (a == "--threads" && i + 1 < args.size()) {
+      const std::string v = args[++i];
+      char* end = nullptr;
+      const long t = std::strtol(v.c_str(), &end, 10);
+      if (!end || *end || t < 1 || t > 256) {
+        std::cerr << "spreadsense sim: --threads must be an integer in [1, 256], got \"" << v << "\"\n";
+        return kExitInvalid;
+      }
+      threads = static_cast<int>(t);
+    } else if (a == "--quiet") quiet = true;
+    else if (!a.empty() && a[0] != '-' && scene_path.empty()) scene_path = a;
+    else {
+      std::cerr << "usage: spreadsense sim SCENE.json --out DIR [--threads N] [--quiet]\n";
+      return kExitInvalid;
+    }
+  }
+  if (scene_path.empty() || out_dir.empty()) {
+    std::cerr << "usage: spreadsense sim SCENE.json --out DIR [--threads N] [--quiet]\n";
+    return kExitInvalid;
+  }
+  std::unique_ptr<Scene> scene;
+  try {
+    scene = parse_scene(parse_json_text(read_text_file(scene_path, "scene"), scene_path));
+  } catch (const InputError& e) {
+    std::cerr << "spreadsense sim: invalid scene: " << e.what() << "\n";
+    return kExitInvalid;
+  }
+  try {
+    make_dirs(out_dir);
+    RunOptions opts;
+    opts.threads = threads;
+    opts.out_dir = out_dir;
+    const bool tty = !quiet && ::isatty(STDERR_FILENO);
+    if (tty) opts.progress = progress_bar;
+    Result res = scene->run(opts);
+    if (tty) std::fprintf(stderr, "\n");
+    write_file_atomic(out_dir + "/result.json", res.to_json().dump(2) + "\n");
+    std::cout << json{{"status", run_status_name(res.status)}, {"reason", res.reason},
+                      {"metrics", res.metrics}, {"timings", res.timings}}.dump(2)
+              << "\n";
+    if (res.status == RunStatus::Ok) return kExitOk;
+    if (res.status == RunStatus::Unstable) return kExitUnstable;
+    return kExitFailure;
+  } catch (const InputError& e) {
+    std::cerr << "spreadsense sim: invalid input: " << e.what() << "\n";
+    return kExitInvalid;
+  } catch (const std::exception& e) {
+    std::cerr << "spreadsense sim: failed: " << e.what() << "\n";
+    return kExitFailure;
+  }
+}
+
+}  // namespace ss

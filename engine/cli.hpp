@@ -1,0 +1,21 @@
+#pragma once
+// Engine subcommands of the `spreadsense` binary.
+#include <string>
+#include <vector>
+
+namespace ss {
+
+// Exit codes shared by every subcommand.
+enum ExitCode : int { kExitOk = 0, kExitFailure = 1, kExitInvalid = 2, kExitUnstable = 3 };
+
+int cmd_scene(const std::vector<std::string>& args);
+int cmd_sim(const std::vector<std::string>& args);
+
+// Reads a JSON file; InputError naming the file on failure.
+std::string read_text_file(const std::string& path, const std::string& field);
+// Writes via a temporary file and rename, so readers never see a partial file.
+void write_file_atomic(const std::string& path, const std::string& text);
+// mkdir -p
+void make_dirs(const std::string& path);
+
+}  // namespace ss

@@ -1,0 +1,689 @@
+#include "engine/system.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
+
+#include "engine/input_error.hpp"
+
+namespace ss {
+
+const char* run_status_name(RunStatus s) {
+  switch (s) {
+    case RunStatus::Ok: return "ok";
+    case RunStatus::Unstable: return "unstable";
+    case RunStatus::Failed: return "failed";
+    case RunStatus::Cancelled: return "cancelled";
+  }
+  return "failed";
+}
+
+System::System(SystemConfig cfg) : cfg_(std::move(cfg)) {}
+
+size_t System::add_particle(double radius, const Vec3& pos, const Vec3& vel, const Vec3& w,
+                            int64_t id) {
+  if (!(radius > 0) || !std::isfinite(radius)) throw InputError("radius", "must be > 0");
+  const double m = cfg_.material.rho * 4.0 / 3.0 * std::numbers::pi * radius * radius * radius;
+  p_.x.push_back(pos.x), p_.y.push_back(pos.y), p_.z.push_back(pos.z);
+  p_.vx.push_back(vel.x), p_.vy.push_back(vel.y), p_.vz.push_back(vel.z);
+  p_.wx.push_back(w.x), p_.wy.push_back(w.y), p_.wz.push_back(w.z);
+  for (auto* v : {&p_.fx, &p_.fy, &p_.fz, &p_.tx, &p_.ty, &p_.tz, &p_.roll}) v->push_back(0.0);
+  p_.r.push_back(radius);
+  p_.m.push_back(m);
+  p_.inv_m.push_back(1.0 / m);
+  p_.inv_I.push_back(1.0 / (0.4 * m * radius * radius));
+  p_.id.push_back(id >= 0 ? id : static_cast<int64_t>(p_.x.size()));
+  kinematic_.push_back(0);
+  return p_.x.size() - 1;
+}
+
+size_t System::add_wall(const BoxWall& w) {
+  walls_.push_back(w);
+  return walls_.size() - 1;
+}
+
+void System::set_kinematic(size_t i) {
+  kinematic_.at(i) = 1;
+  p_.inv_m[i] = 0.0;
+  p_.inv_I[i] = 0.0;
+}
+
+double System::rayleigh_dt() const {
+  double rmin = std::numeric_limits<double>::infinity();
+  for (double r : p_.r) rmin = std::min(rmin, r);
+  if (!std::isfinite(rmin)) return 0.0;
+  double t = rayleigh_time(rmin, cfg_.material);
+  for (const auto& w : walls_)
+    if (w.has_material) t = std::min(t, rayleigh_time(rmin, w.material));
+  return t;
+}
+
+void System::set_status(RunStatus s, const std::string& reason) {
+  if (status_ == RunStatus::Ok) {
+    status_ = s;
+    reason_ = reason;
+  }
+}
+
+Vec3 System::separation(size_t i, size_t j) const {
+  Vec3 d{p_.x[j] - p_.x[i], p_.y[j] - p_.y[i], p_.z[j] - p_.z[i]};
+  d.x -= period_[0] * std::nearbyint(d.x * inv_period_[0]);
+  d.y -= period_[1] * std::nearbyint(d.y * inv_period_[1]);
+  d.z -= period_[2] * std::nearbyint(d.z * inv_period_[2]);
+  return d;
+}
+
+void System::initialize() {
+  if (p_.size() > static_cast<size_t>(std::numeric_limits<int32_t>::max()))
+    throw InputError("particles", "too many particles");
+  if (!(cfg_.dt > 0) || !std::isfinite(cfg_.dt)) throw InputError("dt_s", "time step must be > 0");
+  if (cfg_.threads < 1) cfg_.threads = 1;
+  double rmax = 0, rsum = 0;
+  for (double r : p_.r) rmax = std::max(rmax, r), rsum += r;
+  const double rmean = p_.size() ? rsum / static_cast<double>(p_.size()) : 1e-6;
+  if (!(cfg_.skin > 0)) cfg_.skin = 0.4 * rmean;
+  for (int a = 0; a < 3; ++a) {
+    if (!cfg_.domain.periodic[a]) continue;
+    const double L = cfg_.domain.hi[a] - cfg_.domain.lo[a];
+    const char* axis = a == 0 ? "x" : a == 1 ? "y" : "z";
+    if (!(L > 4.0 * rmax))
+      throw InputError(std::string("periodic.") + axis,
+                       "periodic length " + format_number(L) +
+                           " m must exceed 4 x the largest radius (" + format_number(4 * rmax) +
+                           " m)");
+    period_[a] = L;
+    inv_period_[a] = 1.0 / L;
+  }
+  // Effects resolved once: each kernel is compiled with exactly the terms the scene needs.
+  pair_constants_ = ContactConstants::make(cfg_.material, cfg_.material,
+                                           cfg_.contact[static_cast<int>(ContactType::PoPo)]);
+  const bool gen = cfg_.force_general_kernel;
+  const bool pa = gen || pair_constants_.adhesive();
+  bool pr = gen || pair_constants_.rolling();
+  wall_constants_.clear();
+  wall_kernels_.clear();
+  any_rolling_ = pr;
+  for (const auto& w : walls_) {
+    auto c = ContactConstants::make(cfg_.material, wall_material(w),
+                                    cfg_.contact[static_cast<int>(w.type)]);
+    wall_constants_.push_back(c);
+    wall_kernels_.push_back((gen || c.adhesive()) ? &System::wall_forces<true>
+                                                  : &System::wall_forces<false>);
+    any_rolling_ = any_rolling_ || c.rolling();
+  }
+  if (pa && pr) pair_kernel_ = &System::pair_forces<true, true>, kernel_name_ = "adhesion+rolling";
+  else if (pa) pair_kernel_ = &System::pair_forces<true, false>, kernel_name_ = "adhesion";
+  else if (pr) pair_kernel_ = &System::pair_forces<false, true>, kernel_name_ = "rolling";
+  else pair_kernel_ = &System::pair_forces<false, false>, kernel_name_ = "hertz-mindlin";
+  if (gen) kernel_name_ = "general";
+  finish_kernel_ = (gen || any_rolling_) ? &System::finish_forces<true> : &System::finish_forces<false>;
+
+  tbuf_.assign(static_cast<size_t>(cfg_.threads), ThreadBuffer{});
+  const size_t n = p_.size();
+  for (size_t t = 1; t < tbuf_.size(); ++t)
+    for (auto* v : {&tbuf_[t].fx, &tbuf_[t].fy, &tbuf_[t].fz, &tbuf_[t].tx, &tbuf_[t].ty,
+                    &tbuf_[t].tz, &tbuf_[t].roll})
+      v->assign(n, 0.0);
+  wall_lists_.assign(walls_.size(), WallList{});
+  nb_offset_.assign(n + 1, 0);
+  nb_index_.clear();
+  hx_.clear(), hy_.clear(), hz_.clear();
+  initialized_ = true;
+  build_lists();
+  compute_forces();
+}
+
+namespace {
+
+// Closest point of an axis-aligned box to p; for a centre inside the box, the nearest face.
+// Returns the distance from p to the box surface along n (n points from p into the wall).
+inline double box_contact(const Vec3& lo, const Vec3& hi, const Vec3& p, Vec3& n) {
+  const Vec3 c{std::clamp(p.x, lo.x, hi.x), std::clamp(p.y, lo.y, hi.y),
+               std::clamp(p.z, lo.z, hi.z)};
+  const Vec3 d = c - p;
+  const double d2 = dot(d, d);
+  if (d2 > 0) {
+    const double dist = std::sqrt(d2);
+    n = d * (1.0 / dist);
+    return dist;
+  }
+  // Centre inside the box: push out through the nearest face (negative distance).
+  const double depth[6] = {p.x - lo.x, hi.x - p.x, p.y - lo.y, hi.y - p.y, p.z - lo.z, hi.z - p.z};
+  int best = 0;
+  for (int k = 1; k < 6; ++k)
+    if (depth[k] < depth[best]) best = k;
+  const double s = (best % 2 == 0) ? 1.0 : -1.0;  // into the wall
+  n = best / 2 == 0 ? Vec3{s, 0, 0} : best / 2 == 1 ? Vec3{0, s, 0} : Vec3{0, 0, s};
+  return -depth[best];
+}
+
+}  // namespace
+
+void System::build_lists() {
+  const size_t n = p_.size();
+  const int nt = cfg_.threads;
+  const double skin = cfg_.skin;
+  double rmax = 0;
+  for (double r : p_.r) rmax = std::max(rmax, r);
+  // Cell grid: cells at least as large as the largest pair cutoff.
+  double cs = std::max(2.0 * rmax + skin, 1e-12);
+  std::array<double, 3> lo{}, len{};
+  std::array<int64_t, 3> nc{};
+  const std::vector<double>* pos[3] = {&p_.x, &p_.y, &p_.z};
+  for (int a = 0; a < 3; ++a) {
+    if (cfg_.domain.periodic[a]) {
+      lo[a] = cfg_.domain.lo[a];
+      len[a] = period_[a];
+    } else if (n > 0) {
+      auto [mn, mx] = std::minmax_element(pos[a]->begin(), pos[a]->end());
+      lo[a] = *mn;
+      len[a] = *mx - *mn;
+    }
+  }
+  // Bound the number of cells (a runaway particle must not explode memory).
+  const double max_cells = std::max<double>(64.0, 4.0 * static_cast<double>(n));
+  for (int iter = 0; iter < 200; ++iter) {
+    double total = 1;
+    for (int a = 0; a < 3; ++a) {
+      nc[a] = std::max<int64_t>(1, static_cast<int64_t>(std::floor(len[a] / cs)));
+      if (!cfg_.domain.periodic[a]) nc[a] = std::max<int64_t>(1, static_cast<int64_t>(std::ceil(len[a] / cs)));
+      total *= static_cast<double>(nc[a]);
+    }
+    if (total <= max_cells) break;
+    cs *= 1.5;
+  }
+  std::array<double, 3> inv_cell{};
+  for (int a = 0; a < 3; ++a) inv_cell[a] = static_cast<double>(nc[a]) / std::max(len[a], 1e-300);
+  auto cell_coord = [&](int a, double v) {
+    int64_t c = static_cast<int64_t>(std::floor((v - lo[a]) * inv_cell[a]));
+    return std::clamp<int64_t>(c, 0, nc[a] - 1);
+  };
+  const int64_t ncell = nc[0] * nc[1] * nc[2];
+  std::vector<int64_t> cell_of(n);
+  std::vector<int64_t> cell_start(static_cast<size_t>(ncell) + 1, 0);
+  for (size_t i = 0; i < n; ++i) {
+    int64_t c = (cell_coord(2, p_.z[i]) * nc[1] + cell_coord(1, p_.y[i])) * nc[0] + cell_coord(0, p_.x[i]);
+    cell_of[i] = c;
+    ++cell_start[static_cast<size_t>(c) + 1];
+  }
+  for (int64_t c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
+  std::vector<int32_t> cell_items(n);
+  {
+    std::vector<int64_t> fill(cell_start.begin(), cell_start.end() - 1);
+    for (size_t i = 0; i < n; ++i) cell_items[static_cast<size_t>(fill[cell_of[i]]++)] = static_cast<int32_t>(i);
+  }
+  // Unique neighbour offsets per axis (a periodic axis with 1 or 2 cells must not repeat).
+  auto neighbours_on_axis = [&](int a, int64_t c, int64_t out[3]) {
+    int k = 0;
+    for (int d = -1; d <= 1; ++d) {
+      int64_t v = c + d;
+      if (cfg_.domain.periodic[a]) v = ((v % nc[a]) + nc[a]) % nc[a];
+      else if (v < 0 || v >= nc[a]) continue;
+      bool dup = false;
+      for (int q = 0; q < k; ++q) dup = dup || out[q] == v;
+      if (!dup) out[k++] = v;
+    }
+    return k;
+  };
+
+  // Half list: each thread fills a contiguous block of i, then blocks are concatenated
+  // in order, so the list (and every sum over it) is the same for a given thread count.
+  std::vector<int64_t> counts(n, 0);
+  std::vector<std::vector<int32_t>> blocks(static_cast<size_t>(nt));
+#pragma omp parallel num_threads(nt)
+  {
+    const int t = omp_get_thread_num();
+    const size_t b = n * static_cast<size_t>(t) / static_cast<size_t>(nt);
+    const size_t e = n * static_cast<size_t>(t + 1) / static_cast<size_t>(nt);
+    auto& out = blocks[static_cast<size_t>(t)];
+    std::vector<int32_t> local;
+    for (size_t i = b; i < e; ++i) {
+      local.clear();
+      const int64_t c = cell_of[i];
+      const int64_t cx = c % nc[0], cy = (c / nc[0]) % nc[1], cz = c / (nc[0] * nc[1]);
+      int64_t ox[3], oy[3], oz[3];
+      const int kx = neighbours_on_axis(0, cx, ox), ky = neighbours_on_axis(1, cy, oy),
+                kz = neighbours_on_axis(2, cz, oz);
+      for (int a = 0; a < kz; ++a)
+        for (int bb = 0; bb < ky; ++bb)
+          for (int q = 0; q < kx; ++q) {
+            const int64_t cc = (oz[a] * nc[1] + oy[bb]) * nc[0] + ox[q];
+            for (int64_t s = cell_start[cc]; s < cell_start[cc + 1]; ++s) {
+              const int32_t j = cell_items[static_cast<size_t>(s)];
+              if (static_cast<size_t>(j) <= i) continue;
+              const Vec3 d = separation(i, static_cast<size_t>(j));
+              const double cut = p_.r[i] + p_.r[static_cast<size_t>(j)] + skin;
+              if (dot(d, d) < cut * cut) local.push_back(j);
+            }
+          }
+      std::sort(local.begin(), local.end());
+      counts[i] = static_cast<int64_t>(local.size());
+      out.insert(out.end(), local.begin(), local.end());
+    }
+  }
+  std::vector<int64_t> off(n + 1, 0);
+  for (size_t i = 0; i < n; ++i) off[i + 1] = off[i] + counts[i];
+  std::vector<int32_t> idx;
+  idx.reserve(static_cast<size_t>(off[n]));
+  for (auto& blk : blocks) idx.insert(idx.end(), blk.begin(), blk.end());
+  // Carry the tangential history of pairs present in both lists (both sorted by j).
+  std::vector<double> hx(idx.size(), 0.0), hy(idx.size(), 0.0), hz(idx.size(), 0.0);
+  const bool have_old = nb_offset_.size() == n + 1 && !nb_index_.empty();
+  if (have_old) {
+#pragma omp parallel for schedule(static) num_threads(nt)
+    for (size_t i = 0; i < n; ++i) {
+      int64_t a = nb_offset_[i], ae = nb_offset_[i + 1];
+      for (int64_t k = off[i]; k < off[i + 1]; ++k) {
+        while (a < ae && nb_index_[static_cast<size_t>(a)] < idx[static_cast<size_t>(k)]) ++a;
+        if (a < ae && nb_index_[static_cast<size_t>(a)] == idx[static_cast<size_t>(k)]) {
+          hx[static_cast<size_t>(k)] = hx_[static_cast<size_t>(a)];
+          hy[static_cast<size_t>(k)] = hy_[static_cast<size_t>(a)];
+          hz[static_cast<size_t>(k)] = hz_[static_cast<size_t>(a)];
+        }
+      }
+    }
+  }
+  nb_offset_ = std::move(off);
+  nb_index_ = std::move(idx);
+  hx_ = std::move(hx), hy_ = std::move(hy), hz_ = std::move(hz);
+
+  // Wall lists: particles within skin of each active wall, history carried over.
+  wall_pos0_.assign(walls_.size(), Vec3{});
+  for (size_t w = 0; w < walls_.size(); ++w) {
+    WallList fresh;
+    const WallList& old = wall_lists_[w];
+    wall_pos0_[w] = walls_[w].lo;
+    if (walls_[w].active) {
+      size_t a = 0;
+      for (size_t i = 0; i < n; ++i) {
+        Vec3 nrm;
+        const double dist = box_contact(walls_[w].lo, walls_[w].hi, {p_.x[i], p_.y[i], p_.z[i]}, nrm);
+        if (dist >= p_.r[i] + skin) continue;
+        fresh.index.push_back(static_cast<int32_t>(i));
+        while (a < old.index.size() && old.index[a] < static_cast<int32_t>(i)) ++a;
+        const bool keep = a < old.index.size() && old.index[a] == static_cast<int32_t>(i);
+        fresh.hx.push_back(keep ? old.hx[a] : 0.0);
+        fresh.hy.push_back(keep ? old.hy[a] : 0.0);
+        fresh.hz.push_back(keep ? old.hz[a] : 0.0);
+      }
+    }
+    wall_lists_[w] = std::move(fresh);
+  }
+  wall_active0_.assign(walls_.size(), 0);
+  for (size_t w = 0; w < walls_.size(); ++w) wall_active0_[w] = walls_[w].active;
+  x0_ = p_.x, y0_ = p_.y, z0_ = p_.z;
+  max_disp_ = 0;
+  ++rebuilds_;
+}
+
+bool System::needs_rebuild() const {
+  if (2.0 * max_disp_ > cfg_.skin) return true;
+  double wall_disp = 0;
+  for (size_t w = 0; w < walls_.size(); ++w) {
+    if (static_cast<bool>(wall_active0_[w]) != walls_[w].active) return true;
+    if (!walls_[w].active) continue;
+    wall_disp = std::max(wall_disp, norm(walls_[w].lo - wall_pos0_[w]));
+  }
+  return max_disp_ + wall_disp > cfg_.skin;
+}
+
+template <bool kAdhesion, bool kRolling>
+void System::pair_forces() {
+  const size_t n = p_.size();
+  const int nt = cfg_.threads;
+  const double dt = cfg_.dt;
+  const ContactConstants cc = pair_constants_;
+  const double px = period_[0], py = period_[1], pz = period_[2];
+  const double ipx = inv_period_[0], ipy = inv_period_[1], ipz = inv_period_[2];
+  const double* X = p_.x.data();
+  const double* Y = p_.y.data();
+  const double* Z = p_.z.data();
+  const double* VX = p_.vx.data();
+  const double* VY = p_.vy.data();
+  const double* VZ = p_.vz.data();
+  const double* WX = p_.wx.data();
+  const double* WY = p_.wy.data();
+  const double* WZ = p_.wz.data();
+  const double* R = p_.r.data();
+  const double* M = p_.m.data();
+  const int64_t* off = nb_offset_.data();
+  const int32_t* idx = nb_index_.data();
+  double* HX = hx_.data();
+  double* HY = hy_.data();
+  double* HZ = hz_.data();
+  double max_ov = 0;
+  size_t contacts = 0;
+#pragma omp parallel num_threads(nt) reduction(max : max_ov) reduction(+ : contacts)
+  {
+    const int t = omp_get_thread_num();
+    ThreadBuffer& tb = tbuf_[static_cast<size_t>(t)];
+    double* fx = t == 0 ? p_.fx.data() : tb.fx.data();
+    double* fy = t == 0 ? p_.fy.data() : tb.fy.data();
+    double* fz = t == 0 ? p_.fz.data() : tb.fz.data();
+    double* tx = t == 0 ? p_.tx.data() : tb.tx.data();
+    double* ty = t == 0 ? p_.ty.data() : tb.ty.data();
+    double* tz = t == 0 ? p_.tz.data() : tb.tz.data();
+    double* rl = t == 0 ? p_.roll.data() : tb.roll.data();
+    std::fill(fx, fx + n, 0.0), std::fill(fy, fy + n, 0.0), std::fill(fz, fz + n, 0.0);
+    std::fill(tx, tx + n, 0.0), std::fill(ty, ty + n, 0.0), std::fill(tz, tz + n, 0.0);
+    if constexpr (kRolling) std::fill(rl, rl + n, 0.0);
+#pragma omp for schedule(static) nowait
+    for (size_t i = 0; i < n; ++i) {
+      const double xi = X[i], yi = Y[i], zi = Z[i], ri = R[i], mi = M[i];
+      const Vec3 vi{VX[i], VY[i], VZ[i]}, wi{WX[i], WY[i], WZ[i]};
+      Vec3 fi{}, ti{};
+      double rolli = 0;
+      for (int64_t k = off[i]; k < off[i + 1]; ++k) {
+        const size_t j = static_cast<size_t>(idx[k]);
+        double dx = X[j] - xi, dy = Y[j] - yi, dz = Z[j] - zi;
+        dx -= px * std::nearbyint(dx * ipx);
+        dy -= py * std::nearbyint(dy * ipy);
+        dz -= pz * std::nearbyint(dz * ipz);
+        const double rj = R[j], rs = ri + rj;
+        const double d2 = dx * dx + dy * dy + dz * dz;
+        if (d2 >= rs * rs) {
+          HX[k] = 0.0, HY[k] = 0.0, HZ[k] = 0.0;  // contact broken: history ends
+          continue;
+        }
+        double d = std::sqrt(d2);
+        Vec3 nrm = d > 0 ? Vec3{dx / d, dy / d, dz / d} : Vec3{0, 0, 1};
+        const double delta = rs - d;
+        const double rci = ri - 0.5 * delta, rcj = rj - 0.5 * delta;  // lever arms, sum = d
+        const Vec3 vj{VX[j], VY[j], VZ[j]}, wj{WX[j], WY[j], WZ[j]};
+        const Vec3 vrel = (vi - vj) + cross(wi * rci + wj * rcj, nrm);
+        Vec3 h{HX[k], HY[k], HZ[k]};
+        const ContactResult res = contact_force<kAdhesion>(
+            cc, nrm, delta, ri * rj / rs, mi * M[j] / (mi + M[j]), vrel, h, dt);
+        HX[k] = h.x, HY[k] = h.y, HZ[k] = h.z;
+        const Vec3 tq = cross(nrm, res.tangential);
+        fi += res.force;
+        ti += tq * rci;
+        fx[j] -= res.force.x, fy[j] -= res.force.y, fz[j] -= res.force.z;
+        tx[j] += tq.x * rcj, ty[j] += tq.y * rcj, tz[j] += tq.z * rcj;
+        if constexpr (kRolling) {
+          rolli += cc.mu_ro * res.fn_abs * ri;
+          rl[j] += cc.mu_ro * res.fn_abs * rj;
+        }
+        max_ov = std::max(max_ov, delta / (2.0 * std::min(ri, rj)));
+        ++contacts;
+      }
+      fx[i] += fi.x, fy[i] += fi.y, fz[i] += fi.z;
+      tx[i] += ti.x, ty[i] += ti.y, tz[i] += ti.z;
+      if constexpr (kRolling) rl[i] += rolli;
+    }
+  }
+  // Reduce the thread buffers in thread order and add gravity.
+  const double g = cfg_.gravity;
+#pragma omp parallel for schedule(static) num_threads(nt)
+  for (size_t i = 0; i < n; ++i) {
+    for (size_t t = 1; t < tbuf_.size(); ++t) {
+      const ThreadBuffer& tb = tbuf_[t];
+      p_.fx[i] += tb.fx[i], p_.fy[i] += tb.fy[i], p_.fz[i] += tb.fz[i];
+      p_.tx[i] += tb.tx[i], p_.ty[i] += tb.ty[i], p_.tz[i] += tb.tz[i];
+      if constexpr (kRolling) p_.roll[i] += tb.roll[i];
+    }
+    p_.fz[i] -= p_.m[i] * g;
+  }
+  last_overlap_ = max_ov;
+  counts_.pair_contacts = contacts;
+}
+
+template <bool kAdhesion>
+void System::wall_forces(size_t w) {
+  const BoxWall& wall = walls_[w];
+  WallList& wl = wall_lists_[w];
+  const ContactConstants cc = wall_constants_[w];
+  const double dt = cfg_.dt;
+  const Vec3 vw = wall.velocity;
+  const size_t m = wl.index.size();
+  double max_ov = last_overlap_;
+  size_t contacts = 0;
+  const bool rolling = any_rolling_;
+#pragma omp parallel for schedule(static) num_threads(cfg_.threads) reduction(max : max_ov) \
+    reduction(+ : contacts)
+  for (size_t k = 0; k < m; ++k) {
+    const size_t i = static_cast<size_t>(wl.index[k]);
+    const double ri = p_.r[i];
+    Vec3 nrm;
+    const double dist = box_contact(wall.lo, wall.hi, {p_.x[i], p_.y[i], p_.z[i]}, nrm);
+    if (dist >= ri) {
+      wl.hx[k] = 0.0, wl.hy[k] = 0.0, wl.hz[k] = 0.0;
+      continue;
+    }
+    const double delta = ri - dist;
+    const double rci = dist;  // centre to contact point on the wall surface
+    const Vec3 vi{p_.vx[i], p_.vy[i], p_.vz[i]}, wi{p_.wx[i], p_.wy[i], p_.wz[i]};
+    const Vec3 vrel = vi + cross(wi * rci, nrm) - vw;
+    Vec3 h{wl.hx[k], wl.hy[k], wl.hz[k]};
+    const ContactResult res = contact_force<kAdhesion>(cc, nrm, delta, ri, p_.m[i], vrel, h, dt);
+    wl.hx[k] = h.x, wl.hy[k] = h.y, wl.hz[k] = h.z;
+    const Vec3 tq = cross(nrm, res.tangential) * rci;
+    p_.fx[i] += res.force.x, p_.fy[i] += res.force.y, p_.fz[i] += res.force.z;
+    p_.tx[i] += tq.x, p_.ty[i] += tq.y, p_.tz[i] += tq.z;
+    if (rolling) p_.roll[i] += cc.mu_ro * res.fn_abs * ri;
+    max_ov = std::max(max_ov, delta / (2.0 * ri));
+    ++contacts;
+  }
+  last_overlap_ = max_ov;
+  counts_.wall_contacts += contacts;
+}
+
+void System::apply_rolling_limit(size_t i) {
+  // Constant rolling torque -mu_ro |F_n| R w/|w|, limited so that within one step it can
+  // stop the rotation but never reverse it (no chatter at rest).
+  const double cap = p_.roll[i];
+  if (!(cap > 0) || p_.inv_I[i] == 0.0) return;
+  const double I_dt = 1.0 / (p_.inv_I[i] * cfg_.dt);
+  const Vec3 stop{p_.wx[i] * I_dt + p_.tx[i], p_.wy[i] * I_dt + p_.ty[i], p_.wz[i] * I_dt + p_.tz[i]};
+  const double s = norm(stop);
+  if (s <= cap) {
+    // The capacity suffices to hold the particle: rotation arrested, net torque exactly 0.
+    p_.wx[i] = 0.0, p_.wy[i] = 0.0, p_.wz[i] = 0.0;
+    p_.tx[i] = 0.0, p_.ty[i] = 0.0, p_.tz[i] = 0.0;
+    return;
+  }
+  const double f = cap / s;
+  p_.tx[i] -= stop.x * f, p_.ty[i] -= stop.y * f, p_.tz[i] -= stop.z * f;
+}
+
+template <bool kRolling>
+void System::finish_forces() {
+  if constexpr (kRolling) {
+    const size_t n = p_.size();
+#pragma omp parallel for schedule(static) num_threads(cfg_.threads)
+    for (size_t i = 0; i < n; ++i) apply_rolling_limit(i);
+  }
+}
+
+void System::compute_forces() {
+  counts_.wall_contacts = 0;
+  (this->*pair_kernel_)();
+  for (size_t w = 0; w < walls_.size(); ++w)
+    if (walls_[w].active) (this->*wall_kernels_[w])(w);
+  (this->*finish_kernel_)();
+  max_overlap_seen_ = std::max(max_overlap_seen_, last_overlap_);
+}
+
+void System::step() {
+  if (!initialized_) initialize();
+  if (status_ != RunStatus::Ok) return;
+  const size_t n = p_.size();
+  const double dt = cfg_.dt, h = 0.5 * dt;
+  const int nt = cfg_.threads;
+  double vmax2 = 0, disp2 = 0;
+  const bool perx = cfg_.domain.periodic[0], pery = cfg_.domain.periodic[1],
+             perz = cfg_.domain.periodic[2];
+  const auto& dlo = cfg_.domain.lo;
+  const auto& dhi = cfg_.domain.hi;
+#pragma omp parallel for schedule(static) num_threads(nt) reduction(max : vmax2, disp2)
+  for (size_t i = 0; i < n; ++i) {
+    const double im = p_.inv_m[i], iI = p_.inv_I[i];
+    p_.vx[i] += h * p_.fx[i] * im, p_.vy[i] += h * p_.fy[i] * im, p_.vz[i] += h * p_.fz[i] * im;
+    p_.wx[i] += h * p_.tx[i] * iI, p_.wy[i] += h * p_.ty[i] * iI, p_.wz[i] += h * p_.tz[i] * iI;
+    p_.x[i] += dt * p_.vx[i], p_.y[i] += dt * p_.vy[i], p_.z[i] += dt * p_.vz[i];
+    if (perx) p_.x[i] += p_.x[i] < dlo[0] ? period_[0] : p_.x[i] >= dhi[0] ? -period_[0] : 0.0;
+    if (pery) p_.y[i] += p_.y[i] < dlo[1] ? period_[1] : p_.y[i] >= dhi[1] ? -period_[1] : 0.0;
+    if (perz) p_.z[i] += p_.z[i] < dlo[2] ? period_[2] : p_.z[i] >= dhi[2] ? -period_[2] : 0.0;
+    const double v2 = p_.vx[i] * p_.vx[i] + p_.vy[i] * p_.vy[i] + p_.vz[i] * p_.vz[i];
+    vmax2 = std::max(vmax2, std::isfinite(v2) ? v2 : std::numeric_limits<double>::infinity());
+    double dx = p_.x[i] - x0_[i], dy = p_.y[i] - y0_[i], dz = p_.z[i] - z0_[i];
+    dx -= period_[0] * std::nearbyint(dx * inv_period_[0]);
+    dy -= period_[1] * std::nearbyint(dy * inv_period_[1]);
+    dz -= period_[2] * std::nearbyint(dz * inv_period_[2]);
+    disp2 = std::max(disp2, dx * dx + dy * dy + dz * dz);
+  }
+  for (auto& w : walls_) {
+    w.lo += w.velocity * dt;
+    w.hi += w.velocity * dt;
+  }
+  time_ += dt;
+  ++steps_;
+  if (!(vmax2 <= cfg_.max_speed * cfg_.max_speed)) {
+    set_status(RunStatus::Unstable,
+               std::isfinite(vmax2)
+                   ? "runaway speed " + format_number(std::sqrt(vmax2)) + " m/s above the limit " +
+                         format_number(cfg_.max_speed) + " m/s at step " + std::to_string(steps_)
+                   : "non-finite velocity (NaN/Inf) at step " + std::to_string(steps_));
+    return;
+  }
+  max_disp_ = std::sqrt(disp2);
+  if (needs_rebuild()) build_lists();
+  compute_forces();
+#pragma omp parallel for schedule(static) num_threads(nt)
+  for (size_t i = 0; i < n; ++i) {
+    const double im = p_.inv_m[i], iI = p_.inv_I[i];
+    p_.vx[i] += h * p_.fx[i] * im, p_.vy[i] += h * p_.fy[i] * im, p_.vz[i] += h * p_.fz[i] * im;
+    p_.wx[i] += h * p_.tx[i] * iI, p_.wy[i] += h * p_.ty[i] * iI, p_.wz[i] += h * p_.tz[i] * iI;
+  }
+  if (!(last_overlap_ <= cfg_.overlap_abort)) {
+    set_status(RunStatus::Unstable,
+               std::isfinite(last_overlap_)
+                   ? "overlap ratio delta/2R = " + format_number(last_overlap_) +
+                         " above the abort threshold " + format_number(cfg_.overlap_abort) +
+                         " at step " + std::to_string(steps_) + " (time step too large or impact too fast)"
+                   : "non-finite overlap (NaN/Inf) at step " + std::to_string(steps_));
+  }
+}
+
+int64_t System::run(int64_t nsteps) {
+  if (!initialized_) initialize();
+  int64_t done = 0;
+  while (done < nsteps && status_ == RunStatus::Ok) {
+    step();
+    ++done;
+  }
+  return done;
+}
+
+double System::kinetic_energy() const {
+  double e = 0;
+  for (size_t i = 0; i < p_.size(); ++i) {
+    if (kinematic_[i]) continue;
+    e += 0.5 * p_.m[i] * (p_.vx[i] * p_.vx[i] + p_.vy[i] * p_.vy[i] + p_.vz[i] * p_.vz[i]);
+    e += 0.5 / p_.inv_I[i] * (p_.wx[i] * p_.wx[i] + p_.wy[i] * p_.wy[i] + p_.wz[i] * p_.wz[i]);
+  }
+  return e;
+}
+
+double System::potential_energy() const {
+  double e = 0;
+  for (size_t i = 0; i < p_.size(); ++i) e += p_.m[i] * cfg_.gravity * p_.z[i];
+  // Hertz elastic energy 8/15 E* sqrt(R*) delta^(5/2) of every contact.
+  for (size_t i = 0; i < p_.size(); ++i)
+    for (int64_t k = nb_offset_[i]; k < nb_offset_[i + 1]; ++k) {
+      const size_t j = static_cast<size_t>(nb_index_[static_cast<size_t>(k)]);
+      const Vec3 d = separation(i, j);
+      const double delta = p_.r[i] + p_.r[j] - norm(d);
+      if (delta > 0)
+        e += 8.0 / 15.0 * pair_constants_.E_eff * std::sqrt(p_.r[i] * p_.r[j] / (p_.r[i] + p_.r[j])) *
+             std::pow(delta, 2.5);
+    }
+  for (size_t w = 0; w < walls_.size(); ++w) {
+    if (!walls_[w].active) continue;
+    for (int32_t ii : wall_lists_[w].index) {
+      const size_t i = static_cast<size_t>(ii);
+      Vec3 nrm;
+      const double dist = box_contact(walls_[w].lo, walls_[w].hi, {p_.x[i], p_.y[i], p_.z[i]}, nrm);
+      const double delta = p_.r[i] - dist;
+      if (delta > 0) e += 8.0 / 15.0 * wall_constants_[w].E_eff * std::sqrt(p_.r[i]) * std::pow(delta, 2.5);
+    }
+  }
+  return e;
+}
+
+size_t System::memory_bytes() const {
+  auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
+  size_t b = 0;
+  for (const auto* v : {&p_.x, &p_.y, &p_.z, &p_.vx, &p_.vy, &p_.vz, &p_.wx, &p_.wy, &p_.wz,
+                        &p_.fx, &p_.fy, &p_.fz, &p_.tx, &p_.ty, &p_.tz, &p_.r, &p_.m, &p_.inv_m,
+                        &p_.inv_I, &p_.roll, &x0_, &y0_, &z0_})
+    b += bytes(*v);
+  b += bytes(p_.id) + bytes(kinematic_) + bytes(nb_offset_) + bytes(nb_index_) + bytes(hx_) +
+       bytes(hy_) + bytes(hz_);
+  for (const auto& tb : tbuf_)
+    for (const auto* v : {&tb.fx, &tb.fy, &tb.fz, &tb.tx, &tb.ty, &tb.tz, &tb.roll}) b += bytes(*v);
+  for (const auto& wl : wall_lists_) b += bytes(wl.index) + bytes(wl.hx) + bytes(wl.hy) + bytes(wl.hz);
+  return b;
+}
+
+void System::remove_particles(const std::vector<size_t>& indices) {
+  if (indices.empty()) return;
+  const size_t n = p_.size();
+  std::vector<int64_t> map(n, 0);
+  for (size_t i : indices)
+    if (i < n) map[i] = -1;
+  int64_t next = 0;
+  for (size_t i = 0; i < n; ++i) map[i] = map[i] < 0 ? -1 : next++;
+  auto compact = [&](auto& v) {
+    for (size_t i = 0; i < n; ++i)
+      if (map[i] >= 0) v[static_cast<size_t>(map[i])] = v[i];
+    v.resize(static_cast<size_t>(next));
+  };
+  for (auto* v : {&p_.x, &p_.y, &p_.z, &p_.vx, &p_.vy, &p_.vz, &p_.wx, &p_.wy, &p_.wz, &p_.fx,
+                  &p_.fy, &p_.fz, &p_.tx, &p_.ty, &p_.tz, &p_.r, &p_.m, &p_.inv_m, &p_.inv_I,
+                  &p_.roll, &x0_, &y0_, &z0_})
+    compact(*v);
+  compact(p_.id);
+  compact(kinematic_);
+  // Remap the neighbour list (the map is monotonic, so each row stays sorted).
+  std::vector<int64_t> off(static_cast<size_t>(next) + 1, 0);
+  std::vector<int32_t> idx;
+  std::vector<double> hx, hy, hz;
+  for (size_t i = 0; i < n; ++i) {
+    if (map[i] < 0) continue;
+    for (int64_t k = nb_offset_[i]; k < nb_offset_[i + 1]; ++k) {
+      const int64_t j = map[static_cast<size_t>(nb_index_[static_cast<size_t>(k)])];
+      if (j < 0) continue;
+      idx.push_back(static_cast<int32_t>(j));
+      hx.push_back(hx_[static_cast<size_t>(k)]), hy.push_back(hy_[static_cast<size_t>(k)]),
+          hz.push_back(hz_[static_cast<size_t>(k)]);
+    }
+    off[static_cast<size_t>(map[i]) + 1] = static_cast<int64_t>(idx.size());
+  }
+  nb_offset_ = std::move(off), nb_index_ = std::move(idx);
+  hx_ = std::move(hx), hy_ = std::move(hy), hz_ = std::move(hz);
+  for (auto& wl : wall_lists_) {
+    WallList fresh;
+    for (size_t k = 0; k < wl.index.size(); ++k) {
+      const int64_t j = map[static_cast<size_t>(wl.index[k])];
+      if (j < 0) continue;
+      fresh.index.push_back(static_cast<int32_t>(j));
+      fresh.hx.push_back(wl.hx[k]), fresh.hy.push_back(wl.hy[k]), fresh.hz.push_back(wl.hz[k]);
+    }
+    wl = std::move(fresh);
+  }
+  for (size_t t = 1; t < tbuf_.size(); ++t)
+    for (auto* v : {&tbuf_[t].fx, &tbuf_[t].fy, &tbuf_[t].fz, &tbuf_[t].tx, &tbuf_[t].ty,
+                    &tbuf_[t].tz, &tbuf_[t].roll})
+      v->assign(static_cast<size_t>(next), 0.0);
+  // Forces stay those of the last step (the removed particles were far from the rest); the
+  // lists are rebuilt so history carries over. Recomputing forces here would advance the
+  // tangential springs twice in one step.
+  build_lists();
+}
+
+}  // namespace ss

@@ -1,0 +1,169 @@
+#pragma once
+// The DEM system: particles (structure of arrays), analytic box walls, periodic axes,
+// Verlet neighbour lists with contact history, velocity-Verlet integration and the
+// stability monitors of physics.md.
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "engine/contact_law.hpp"
+#include "engine/material.hpp"
+#include "engine/vec3.hpp"
+
+namespace ss {
+
+struct ParticleStore {
+  std::vector<double> x, y, z, vx, vy, vz, wx, wy, wz;
+  std::vector<double> fx, fy, fz, tx, ty, tz;
+  std::vector<double> r, m, inv_m, inv_I;
+  std::vector<double> roll;  // rolling-torque capacity sum_contacts mu_ro |F_n| R_i, per step
+  std::vector<int64_t> id;
+  size_t size() const { return x.size(); }
+};
+
+// An axis-aligned box with prescribed translation: plates, the blade, side and end walls.
+// Faces, edges and corners contact through the closest point of the box to the sphere.
+struct BoxWall {
+  std::string name;
+  Vec3 lo, hi;
+  Vec3 velocity;
+  ContactType type = ContactType::PoPl;
+  bool has_material = false;  // false: the powder's material
+  Material material;
+  bool active = true;         // an inactive wall costs nothing (e.g. a blade at rest, far away)
+};
+
+struct Domain {
+  std::array<bool, 3> periodic{false, false, false};
+  std::array<double, 3> lo{0, 0, 0}, hi{0, 0, 0};  // used on periodic axes
+};
+
+enum class RunStatus { Ok, Unstable, Failed, Cancelled };
+const char* run_status_name(RunStatus s);
+
+struct SystemConfig {
+  Material material;                // the powder's
+  ContactTable contact;             // po/po, po/pl, po/bl
+  Domain domain;
+  double gravity = 9.81;            // along -z
+  double dt = 0;                    // required: set from dt_fraction * rayleigh_dt() or explicit
+  double skin = 0;                  // 0: 0.2 * smallest radius... set in finalize
+  double overlap_abort = 0.05;      // delta / 2R above which the run stops as unstable
+  double max_speed = 100.0;         // m/s; runaway above it
+  int threads = 1;
+  bool force_general_kernel = false;  // for tests: run the kernel with every effect compiled in
+};
+
+struct ContactCounts {
+  size_t pair_contacts = 0;
+  size_t wall_contacts = 0;
+};
+
+class System {
+ public:
+  System() = default;
+  explicit System(SystemConfig cfg);
+
+  // Set-up
+  size_t add_particle(double radius, const Vec3& pos, const Vec3& vel = {}, const Vec3& w = {},
+                      int64_t id = -1);
+  size_t add_wall(const BoxWall& w);
+  void set_kinematic(size_t i);  // prescribed motion: keeps its velocity, forces do not move it
+  // Smallest Rayleigh time over particles and wall materials (physics.md time step).
+  double rayleigh_dt() const;
+  void set_dt(double dt) { cfg_.dt = dt; }
+  void initialize();  // resolves effects, builds lists, computes the first forces
+
+  // Run
+  void step();
+  // Steps until `n` steps are done or the status is no longer Ok. Returns steps done.
+  int64_t run(int64_t n);
+
+  // State
+  ParticleStore& particles() { return p_; }
+  const ParticleStore& particles() const { return p_; }
+  std::vector<BoxWall>& walls() { return walls_; }
+  const SystemConfig& config() const { return cfg_; }
+  double time() const { return time_; }
+  int64_t steps() const { return steps_; }
+  double dt() const { return cfg_.dt; }
+  RunStatus status() const { return status_; }
+  const std::string& reason() const { return reason_; }
+  double max_overlap_ratio_seen() const { return max_overlap_seen_; }
+  double last_max_overlap_ratio() const { return last_overlap_; }
+  ContactCounts contact_counts() const { return counts_; }
+  int64_t rebuilds() const { return rebuilds_; }
+  const char* kernel_name() const { return kernel_name_; }
+
+  double kinetic_energy() const;     // translational + rotational
+  double potential_energy() const;   // gravity + Hertz elastic (no adhesion term)
+  // Bytes held per particle in particle arrays, neighbour lists and contact history.
+  size_t memory_bytes() const;
+  // Mark the run failed/unstable from outside (e.g. a scene's own checks).
+  void set_status(RunStatus s, const std::string& reason);
+  // Remove particles (e.g. powder that left the plate); history of the rest is kept.
+  void remove_particles(const std::vector<size_t>& indices);
+
+  // Relative vector x_j - x_i with the minimum image on periodic axes.
+  Vec3 separation(size_t i, size_t j) const;
+
+ private:
+  template <bool kAdhesion, bool kRolling>
+  void pair_forces();
+  template <bool kAdhesion>
+  void wall_forces(size_t w);
+  template <bool kRolling>
+  void finish_forces();
+  void compute_forces();
+  void build_lists();
+  bool needs_rebuild() const;
+  void apply_rolling_limit(size_t i);
+  Material wall_material(const BoxWall& w) const { return w.has_material ? w.material : cfg_.material; }
+
+  SystemConfig cfg_;
+  ParticleStore p_;
+  std::vector<BoxWall> walls_;
+  std::vector<ContactConstants> wall_constants_;
+  ContactConstants pair_constants_;
+  std::array<double, 3> period_{0, 0, 0}, inv_period_{0, 0, 0};
+
+  // Half neighbour list in CSR form: pairs (i, j > i); history xi per entry.
+  std::vector<int64_t> nb_offset_;
+  std::vector<int32_t> nb_index_;
+  std::vector<double> hx_, hy_, hz_;
+  // Per wall: candidate particles (sorted) and their history.
+  struct WallList {
+    std::vector<int32_t> index;
+    std::vector<double> hx, hy, hz;
+  };
+  std::vector<WallList> wall_lists_;
+  std::vector<double> x0_, y0_, z0_;  // positions at the last build
+  std::vector<Vec3> wall_pos0_;       // wall lo corner at the last build
+  std::vector<uint8_t> wall_active0_;  // wall activity at the last build
+  double max_disp_ = 0;               // largest particle displacement since the build
+
+  struct ThreadBuffer {
+    std::vector<double> fx, fy, fz, tx, ty, tz, roll;
+  };
+  std::vector<ThreadBuffer> tbuf_;
+
+  void (System::*pair_kernel_)() = nullptr;
+  std::vector<void (System::*)(size_t)> wall_kernels_;
+  void (System::*finish_kernel_)() = nullptr;
+  const char* kernel_name_ = "";
+
+  std::vector<uint8_t> kinematic_;
+  bool any_rolling_ = false;
+  bool initialized_ = false;
+  double time_ = 0;
+  int64_t steps_ = 0;
+  int64_t rebuilds_ = 0;
+  RunStatus status_ = RunStatus::Ok;
+  std::string reason_;
+  double max_overlap_seen_ = 0;
+  double last_overlap_ = 0;
+  ContactCounts counts_;
+};
+
+}  // namespace ss

@@ -1,0 +1,8 @@
+file(GLOB SS_ORCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(SS_ORCH_SOURCES)
+  add_library(ss_orchestrator STATIC ${SS_ORCH_SOURCES})
+  target_include_directories(ss_orchestrator PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(ss_orchestrator PUBLIC ss_engine ss_db Eigen3::Eigen NLopt::nlopt nlohmann_json::nlohmann_json)
+else()
+  add_library(ss_orchestrator INTERFACE)
+endif()
