@@ -97,7 +97,8 @@ struct Line {
   }
   std::string joined(size_t from) const {
     std::string s;
-    for (size_t i = from; i < tokens.size(); ++i) s += (s.empty() ? "" : " ") + std::string(tokens[i]);
+    for (size_t i = from; i < tokens.size(); ++i)
+      s += (s.empty() ? "" : " ") + std::string(tokens[i]);
     return s;
   }
 };
@@ -148,7 +149,9 @@ class Parser {
   [[noreturn]] void fail(size_t line, const std::string& message) const {
     throw InputError(name_ + ":" + std::to_string(line), message);
   }
-  [[noreturn]] void fail_file(const std::string& message) const { throw InputError(name_, message); }
+  [[noreturn]] void fail_file(const std::string& message) const {
+    throw InputError(name_, message);
+  }
 
   // Next line split into tokens; false at the end of the text.
   bool next(Line& line);
@@ -255,8 +258,8 @@ void Parser::parse_header(Line& line) {
       double lo = number(line, 0, (key.substr(0, 3)).c_str());
       double hi = number(line, 1, (key.substr(4, 3)).c_str());
       if (!(lo < hi)) fail(line.number, key + " must have lo < hi, got " + num(lo) + " " + num(hi));
-      double* dst[3][2] = {{&d_.box.xlo, &d_.box.xhi}, {&d_.box.ylo, &d_.box.yhi},
-                           {&d_.box.zlo, &d_.box.zhi}};
+      double* dst[3][2] = {
+          {&d_.box.xlo, &d_.box.xhi}, {&d_.box.ylo, &d_.box.yhi}, {&d_.box.zlo, &d_.box.zhi}};
       *dst[k][0] = lo;
       *dst[k][1] = hi;
     } else if (key == "xy xz yz") {
@@ -303,10 +306,21 @@ bool Parser::read_entries(const std::string& name, int64_t count, const char* un
 LammpsSphereData Parser::parse() {
   Line line;
   if (!next(line)) fail_file("file is empty (expected a title line and a header)");
+  // A last line without its newline is what a write cut short leaves: "1.25" cut to "1.2"
+  // or an Atoms line cut before its image flags would still parse, so refuse it.
+  if (text_.back() != '\n') {
+    const size_t start = text_.rfind('\n') == std::string_view::npos ? 0 : text_.rfind('\n') + 1;
+    std::string_view last = text_.substr(start);
+    last = trim(last.substr(0, last.find('#')));
+    if (!last.empty() && start > 0)
+      fail(static_cast<size_t>(std::count(text_.begin(), text_.end(), '\n')) + 1,
+           "last line does not end with a newline (truncated file?)");
+  }
   d_.title = std::string(trim(text_.substr(0, std::min(text_.find('\n'), text_.size()))));
   parse_header(line);
   if (n_atoms_ < 0) fail(line.number, "header lacks \"N atoms\"");
-  if (line.blank() && n_atoms_ > 0) fail(line.number, "file ends after the header: no Atoms section");
+  if (line.blank() && n_atoms_ > 0)
+    fail(line.number, "file ends after the header: no Atoms section");
   {
     const char* keys[3] = {"xlo xhi", "ylo yhi", "zlo zhi"};
     const double* lo[3] = {&d_.box.xlo, &d_.box.ylo, &d_.box.zlo};
@@ -360,7 +374,8 @@ LammpsSphereData Parser::parse() {
         if (l.n_tokens == 10)
           for (int k = 0; k < 3; ++k) {
             int64_t v = integer(l, 7 + k, "image flag");
-            if (v < INT32_MIN || v > INT32_MAX) fail(l.number, "image flag out of range: " + quote(l.tokens[7 + k]));
+            if (v < INT32_MIN || v > INT32_MAX)
+              fail(l.number, "image flag out of range: " + quote(l.tokens[7 + k]));
             img[k] = static_cast<int>(v);
           }
         d_.ix.push_back(img[0]);
@@ -396,13 +411,14 @@ LammpsSphereData Parser::parse() {
       std::vector<bool> done(static_cast<size_t>(d_.n_atom_types) + 1, false);
       more = read_entries("Masses", d_.n_atom_types, "atom types", line, [&](const Line& l) {
         if (l.n_tokens != 2)
-          fail(l.number, "Masses line has " + std::to_string(l.n_tokens) +
-                             " values, expected 2 (type mass)");
+          fail(l.number,
+               "Masses line has " + std::to_string(l.n_tokens) + " values, expected 2 (type mass)");
         int64_t t = integer(l, 0, "atom type");
         if (t < 1 || t > d_.n_atom_types)
           fail(l.number, "Masses line for type " + std::to_string(t) + ", expected 1 to " +
                              std::to_string(d_.n_atom_types));
-        if (done[static_cast<size_t>(t)]) fail(l.number, "duplicate Masses line for type " + std::to_string(t));
+        if (done[static_cast<size_t>(t)])
+          fail(l.number, "duplicate Masses line for type " + std::to_string(t));
         done[static_cast<size_t>(t)] = true;
         double m = number(l, 1, "mass");
         if (!(m > 0)) fail(l.number, "mass must be positive, got " + num(m));
@@ -427,7 +443,8 @@ LammpsSphereData parse_lammps_data(std::string_view text, const std::string& nam
 
 LammpsSphereData read_lammps_data(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, std::string("cannot open LAMMPS data file: ") + std::strerror(errno));
+  if (!in)
+    throw InputError(path, std::string("cannot open LAMMPS data file: ") + std::strerror(errno));
   std::ostringstream ss;
   ss << in.rdbuf();
   if (in.bad()) throw InputError(path, "cannot read LAMMPS data file");
@@ -436,16 +453,26 @@ LammpsSphereData read_lammps_data(const std::string& path) {
 
 void check_lammps_data(const LammpsSphereData& d) {
   const size_t n = d.id.size();
-  const std::pair<const char*, size_t> sizes[] = {
-      {"type", d.type.size()}, {"diameter", d.diameter.size()}, {"density", d.density.size()},
-      {"x", d.x.size()},       {"y", d.y.size()},               {"z", d.z.size()},
-      {"ix", d.ix.size()},     {"iy", d.iy.size()},             {"iz", d.iz.size()},
-      {"vx", d.vx.size()},     {"vy", d.vy.size()},             {"vz", d.vz.size()},
-      {"wx", d.wx.size()},     {"wy", d.wy.size()},             {"wz", d.wz.size()}};
+  const std::pair<const char*, size_t> sizes[] = {{"type", d.type.size()},
+                                                  {"diameter", d.diameter.size()},
+                                                  {"density", d.density.size()},
+                                                  {"x", d.x.size()},
+                                                  {"y", d.y.size()},
+                                                  {"z", d.z.size()},
+                                                  {"ix", d.ix.size()},
+                                                  {"iy", d.iy.size()},
+                                                  {"iz", d.iz.size()},
+                                                  {"vx", d.vx.size()},
+                                                  {"vy", d.vy.size()},
+                                                  {"vz", d.vz.size()},
+                                                  {"wx", d.wx.size()},
+                                                  {"wy", d.wy.size()},
+                                                  {"wz", d.wz.size()}};
   for (auto [name, size] : sizes)
     if (size != n)
-      throw InputError(std::string("data.") + name, "has " + std::to_string(size) +
-                                                        " entries, data.id has " + std::to_string(n));
+      throw InputError(
+          std::string("data.") + name,
+          "has " + std::to_string(size) + " entries, data.id has " + std::to_string(n));
   if (n > static_cast<size_t>(kLammpsMaxAtoms))
     throw InputError("data.id", "more than " + std::to_string(kLammpsMaxAtoms) + " atoms");
   if (d.n_atom_types < 1) throw InputError("data.n_atom_types", "must be at least 1");
@@ -464,8 +491,10 @@ void check_lammps_data(const LammpsSphereData& d) {
 
 std::string format_lammps_data(const LammpsSphereData& d) {
   check_lammps_data(d);
-  std::string title = d.title.empty() ? "spreadsense LAMMPS data (atom_style sphere, units si)" : d.title;
-  std::replace_if(title.begin(), title.end(), [](char c) { return c == '\n' || c == '\r'; }, ' ');
+  std::string title =
+      d.title.empty() ? "spreadsense LAMMPS data (atom_style sphere, units si)" : d.title;
+  std::replace_if(
+      title.begin(), title.end(), [](char c) { return c == '\n' || c == '\r'; }, ' ');
   std::string out;
   out.reserve(200 + d.size() * 160);
   out += title + "\n\n";

@@ -28,10 +28,10 @@ struct LammpsSphereData {
   LammpsBox box;
   std::vector<int64_t> id;
   std::vector<int> type;
-  std::vector<double> diameter;  // m
-  std::vector<double> density;   // kg/m^3
-  std::vector<double> x, y, z;   // m
-  std::vector<int> ix, iy, iz;   // periodic image flags
+  std::vector<double> diameter;    // m
+  std::vector<double> density;     // kg/m^3
+  std::vector<double> x, y, z;     // m
+  std::vector<int> ix, iy, iz;     // periodic image flags
   std::vector<double> vx, vy, vz;  // m/s
   std::vector<double> wx, wy, wz;  // rad/s
 

@@ -97,6 +97,9 @@ void System::initialize() {
                            " m)");
     period_[a] = L;
     inv_period_[a] = 1.0 / L;
+    // Start with every centre inside the periodic box.
+    std::vector<double>& c = a == 0 ? p_.x : a == 1 ? p_.y : p_.z;
+    for (double& v : c) v -= L * std::floor((v - cfg_.domain.lo[a]) / L);
   }
   // Effects resolved once: each kernel is compiled with exactly the terms the scene needs.
   pair_constants_ = ContactConstants::make(cfg_.material, cfg_.material,

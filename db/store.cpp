@@ -1,0 +1,588 @@
+#include "db/store.hpp"
+
+#include <array>
+#include <chrono>
+#include <nlohmann/json.hpp>
+#include <utility>
+
+#include "db/schema.hpp"
+
+namespace ss::db {
+
+namespace {
+
+constexpr std::array<std::pair<RunStatus, std::string_view>, 6> kRunStatusNames = {{
+    {RunStatus::queued, "queued"},
+    {RunStatus::running, "running"},
+    {RunStatus::done, "done"},
+    {RunStatus::failed, "failed"},
+    {RunStatus::cancelled, "cancelled"},
+    {RunStatus::unstable, "unstable"},
+}};
+
+constexpr std::array<std::pair<CampaignStatus, std::string_view>, 5> kCampaignStatusNames = {{
+    {CampaignStatus::queued, "queued"},
+    {CampaignStatus::running, "running"},
+    {CampaignStatus::done, "done"},
+    {CampaignStatus::failed, "failed"},
+    {CampaignStatus::cancelled, "cancelled"},
+}};
+
+double now_unix() {
+  using namespace std::chrono;
+  return duration<double>(system_clock::now().time_since_epoch()).count();
+}
+
+// Locks the Store and prefixes any DbError with the operation's name, so a message from deep
+// inside (a constraint, a busy lock) still says which call failed.
+template <class F>
+auto guarded(std::mutex& mutex, std::string_view operation, F&& body) {
+  std::lock_guard lock(mutex);
+  try {
+    return body();
+  } catch (const DbError& e) {
+    throw DbError(std::string(operation) + ": " + e.what(), e.code());
+  }
+}
+
+bool is_lowercase_hex(std::string_view s) {
+  if (s.empty() || s.size() > 128) return false;
+  for (char c : s) {
+    if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return false;
+  }
+  return true;
+}
+
+std::string id_text(std::int64_t id) { return std::to_string(id); }
+
+// Columns read by read_run(), in this order.
+constexpr const char* kSelectRun =
+    "SELECT hash, scene_json, seed, status, attempts, worker_pid, started_at, ended_at, reason, "
+    "wall_time_s FROM runs WHERE hash = ?";
+
+Run read_run(const Statement& s) {
+  Run r;
+  r.hash = s.text_at(0);
+  r.scene_json = s.text_at(1);
+  r.seed = static_cast<std::uint64_t>(s.int64_at(2));
+  r.status = parse_run_status(s.text_at(3));
+  r.attempts = static_cast<int>(s.int64_at(4));
+  r.worker_pid = s.optional_int64_at(5);
+  r.started_at = s.optional_double_at(6);
+  r.ended_at = s.optional_double_at(7);
+  r.reason = s.text_at(8);
+  r.wall_time_s = s.optional_double_at(9);
+  return r;
+}
+
+std::optional<Run> load_run(Connection& conn, std::string_view hash) {
+  auto s = conn.prepare(kSelectRun);
+  s.bind_all(hash);
+  if (!s.step()) return std::nullopt;
+  return read_run(s);
+}
+
+Campaign read_campaign(const Statement& s) {
+  Campaign c;
+  c.id = s.int64_at(0);
+  c.name = s.text_at(1);
+  c.spec_json = s.text_at(2);
+  c.status = parse_campaign_status(s.text_at(3));
+  c.created_at = s.double_at(4);
+  c.updated_at = s.double_at(5);
+  return c;
+}
+
+CampaignStatus require_campaign(Connection& conn, std::int64_t id) {
+  auto s = conn.prepare("SELECT status FROM campaigns WHERE id = ?");
+  s.bind_all(id);
+  if (!s.step()) throw DbError("no campaign with id " + id_text(id));
+  return parse_campaign_status(s.text_at(0));
+}
+
+// The run's status, or DbError if the hash is unknown.
+RunStatus require_run_status(Connection& conn, std::string_view hash, int* attempts = nullptr) {
+  auto s = conn.prepare("SELECT status, attempts FROM runs WHERE hash = ?");
+  s.bind_all(hash);
+  if (!s.step()) throw DbError("no run with hash '" + std::string(hash) + "'");
+  if (attempts) *attempts = static_cast<int>(s.int64_at(1));
+  return parse_run_status(s.text_at(0));
+}
+
+// Whether a campaign that is not cancelled still links the run: only then may it be queued.
+bool wanted_by_active_campaign(Connection& conn, std::string_view hash) {
+  auto s = conn.prepare(
+      "SELECT EXISTS (SELECT 1 FROM campaign_runs cr JOIN campaigns c ON c.id = cr.campaign_id "
+      "WHERE cr.run_hash = ? AND c.status <> 'cancelled')");
+  s.bind_all(hash);
+  s.step();
+  return s.int64_at(0) != 0;
+}
+
+bool same_json(const std::string& a, const std::string& b) {
+  if (a == b) return true;
+  const auto ja = nlohmann::json::parse(a, nullptr, false);
+  const auto jb = nlohmann::json::parse(b, nullptr, false);
+  return !ja.is_discarded() && !jb.is_discarded() && ja == jb;
+}
+
+}  // namespace
+
+std::string_view to_string(RunStatus status) {
+  for (const auto& [value, name] : kRunStatusNames) {
+    if (value == status) return name;
+  }
+  throw DbError("invalid RunStatus value " + std::to_string(static_cast<int>(status)));
+}
+
+std::string_view to_string(CampaignStatus status) {
+  for (const auto& [value, name] : kCampaignStatusNames) {
+    if (value == status) return name;
+  }
+  throw DbError("invalid CampaignStatus value " + std::to_string(static_cast<int>(status)));
+}
+
+RunStatus parse_run_status(std::string_view text) {
+  for (const auto& [value, name] : kRunStatusNames) {
+    if (name == text) return value;
+  }
+  throw DbError("unknown run status '" + std::string(text) +
+                "' (expected queued, running, done, failed, cancelled or unstable)");
+}
+
+CampaignStatus parse_campaign_status(std::string_view text) {
+  for (const auto& [value, name] : kCampaignStatusNames) {
+    if (name == text) return value;
+  }
+  throw DbError("unknown campaign status '" + std::string(text) +
+                "' (expected queued, running, done, failed or cancelled)");
+}
+
+// ---------------------------------------------------------------- opening
+
+Store::Store(const std::string& path, StoreOptions options) : conn_(path) {
+  try {
+    conn_.set_busy_timeout(options.busy_timeout_ms);
+    conn_.exec("PRAGMA foreign_keys = ON");
+    {
+      auto s = conn_.prepare("PRAGMA foreign_keys");
+      if (!s.step() || s.int64_at(0) != 1) throw DbError("this SQLite cannot enforce foreign keys");
+    }
+    {
+      // WAL lets readers (the API) run while one writer commits, and survives a kill at any
+      // point. The mode is stored in the file, so this is a no-op after the first open.
+      auto s = conn_.prepare("PRAGMA journal_mode = WAL");
+      const std::string mode = s.step() ? s.text_at(0) : std::string();
+      if (mode != "wal") {
+        throw DbError("cannot use WAL journal mode (got '" + mode +
+                      "'); is the file on a network file system?");
+      }
+    }
+    // FULL: fsync the WAL at every commit. NORMAL is also crash-consistent in WAL mode but may
+    // lose the last commits on power loss; a result costs minutes of DEM time and commits are
+    // a few per second at most, so the fsync is cheap insurance.
+    conn_.exec("PRAGMA synchronous = FULL");
+    migrate(conn_, schema_migrations());
+  } catch (const DbError& e) {
+    throw DbError("opening database '" + path + "': " + e.what(), e.code());
+  }
+}
+
+int Store::schema_version() { return latest_schema_version(); }
+
+// ---------------------------------------------------------------- campaigns
+
+std::int64_t Store::create_campaign(std::string_view name, std::string_view spec_json,
+                                    const std::vector<PointRun>& points) {
+  return guarded(mutex_, "create_campaign", [&] {
+    // Checked here as well as by the schema, for a message that names the point.
+    for (size_t i = 0; i < points.size(); ++i) {
+      if (!is_lowercase_hex(points[i].run_hash)) {
+        throw DbError("point " + std::to_string(i) + ": run_hash '" + points[i].run_hash +
+                      "' is not a lowercase hex string of 1 to 128 characters");
+      }
+    }
+    Transaction tx(conn_);
+    const double now = now_unix();
+    auto insert_campaign = conn_.prepare(
+        "INSERT INTO campaigns (name, spec_json, status, created_at, updated_at) "
+        "VALUES (?, ?, 'queued', ?, ?)");
+    insert_campaign.bind_all(name, spec_json, now, now).run();
+    const std::int64_t id = conn_.last_insert_rowid();
+
+    auto insert_run = conn_.prepare(
+        "INSERT INTO runs (hash, scene_json, seed, status, attempts) VALUES (?, ?, ?, 'queued', 0) "
+        "ON CONFLICT (hash) DO NOTHING");
+    auto find_run = conn_.prepare("SELECT scene_json, seed, status FROM runs WHERE hash = ?");
+    auto revive_run = conn_.prepare(
+        "UPDATE runs SET status = 'queued', attempts = 0, worker_pid = NULL, started_at = NULL, "
+        "ended_at = NULL, reason = '', wall_time_s = NULL WHERE hash = ? AND status = 'cancelled'");
+    auto insert_link = conn_.prepare(
+        "INSERT INTO campaign_runs (campaign_id, point_index, replicate_kind, replicate_index, "
+        "factors_json, run_hash) VALUES (?, ?, ?, ?, ?, ?)");
+
+    for (size_t i = 0; i < points.size(); ++i) {
+      const PointRun& p = points[i];
+      try {
+        insert_run.bind_all(p.run_hash, p.scene_json, p.seed).run();
+        const bool is_new = conn_.changes() == 1;
+        insert_run.reset();
+        if (!is_new) {
+          // Known hash: reuse the run, after checking it is the same run.
+          find_run.bind_all(p.run_hash);
+          find_run.step();
+          const bool same = same_json(find_run.text_at(0), p.scene_json) &&
+                            static_cast<std::uint64_t>(find_run.int64_at(1)) == p.seed;
+          const auto status = parse_run_status(find_run.text_at(2));
+          find_run.reset();
+          if (!same) {
+            throw DbError("run " + p.run_hash +
+                          " is already stored with a different scene or seed (hash collision "
+                          "or a hash not computed from the resolved scene)");
+          }
+          if (status == RunStatus::cancelled) revive_run.bind_all(p.run_hash).run();
+          revive_run.reset();
+        }
+        insert_link
+            .bind_all(id, p.point_index, p.replicate_kind, p.replicate_index, p.factors_json,
+                      p.run_hash)
+            .run();
+        insert_link.reset();
+      } catch (const DbError& e) {
+        throw DbError("point " + std::to_string(i) + " (point_index " +
+                          std::to_string(p.point_index) + ", replicate " + p.replicate_kind + " " +
+                          std::to_string(p.replicate_index) + "): " + e.what(),
+                      e.code());
+      }
+    }
+    tx.commit();
+    return id;
+  });
+}
+
+std::optional<Campaign> Store::get_campaign(std::int64_t id) {
+  return guarded(mutex_, "get_campaign", [&]() -> std::optional<Campaign> {
+    auto s = conn_.prepare(
+        "SELECT id, name, spec_json, status, created_at, updated_at FROM campaigns WHERE id = ?");
+    s.bind_all(id);
+    if (!s.step()) return std::nullopt;
+    return read_campaign(s);
+  });
+}
+
+std::vector<Campaign> Store::list_campaigns() {
+  return guarded(mutex_, "list_campaigns", [&] {
+    auto s = conn_.prepare(
+        "SELECT id, name, spec_json, status, created_at, updated_at FROM campaigns "
+        "ORDER BY id DESC");
+    std::vector<Campaign> out;
+    while (s.step()) out.push_back(read_campaign(s));
+    return out;
+  });
+}
+
+void Store::set_campaign_status(std::int64_t id, CampaignStatus status) {
+  guarded(mutex_, "set_campaign_status", [&] {
+    if (status == CampaignStatus::cancelled) {
+      throw DbError("use cancel_campaign() to cancel campaign " + id_text(id) +
+                    ": it also cancels the campaign's queued runs");
+    }
+    Transaction tx(conn_);
+    if (require_campaign(conn_, id) == CampaignStatus::cancelled) {
+      throw DbError("campaign " + id_text(id) + " is cancelled; its status can no longer change");
+    }
+    auto s = conn_.prepare("UPDATE campaigns SET status = ?, updated_at = ? WHERE id = ?");
+    s.bind_all(to_string(status), now_unix(), id).run();
+    tx.commit();
+  });
+}
+
+Progress Store::campaign_progress(std::int64_t campaign_id) {
+  return guarded(mutex_, "campaign_progress", [&] {
+    Transaction tx(conn_, Transaction::Kind::deferred);  // one snapshot for both reads
+    require_campaign(conn_, campaign_id);
+    auto s = conn_.prepare(
+        "SELECT count(*), "
+        "count(*) FILTER (WHERE r.status = 'queued'), "
+        "count(*) FILTER (WHERE r.status = 'running'), "
+        "count(*) FILTER (WHERE r.status = 'done'), "
+        "count(*) FILTER (WHERE r.status = 'failed'), "
+        "count(*) FILTER (WHERE r.status = 'cancelled'), "
+        "count(*) FILTER (WHERE r.status = 'unstable') "
+        "FROM campaign_runs cr JOIN runs r ON r.hash = cr.run_hash WHERE cr.campaign_id = ?");
+    s.bind_all(campaign_id);
+    s.step();
+    Progress p;
+    p.total = s.int64_at(0);
+    p.queued = s.int64_at(1);
+    p.running = s.int64_at(2);
+    p.done = s.int64_at(3);
+    p.failed = s.int64_at(4);
+    p.cancelled = s.int64_at(5);
+    p.unstable = s.int64_at(6);
+    return p;
+  });
+}
+
+std::vector<CampaignRun> Store::campaign_runs(std::int64_t campaign_id) {
+  return guarded(mutex_, "campaign_runs", [&] {
+    Transaction tx(conn_, Transaction::Kind::deferred);
+    require_campaign(conn_, campaign_id);
+    auto s = conn_.prepare(
+        "SELECT cr.point_index, cr.replicate_kind, cr.replicate_index, cr.factors_json, "
+        "cr.run_hash, r.status, r.attempts FROM campaign_runs cr JOIN runs r ON r.hash = "
+        "cr.run_hash WHERE cr.campaign_id = ? "
+        "ORDER BY cr.point_index, cr.replicate_kind, cr.replicate_index");
+    s.bind_all(campaign_id);
+    std::vector<CampaignRun> out;
+    while (s.step()) {
+      CampaignRun row;
+      row.point_index = s.int64_at(0);
+      row.replicate_kind = s.text_at(1);
+      row.replicate_index = s.int64_at(2);
+      row.factors_json = s.text_at(3);
+      row.run_hash = s.text_at(4);
+      row.status = parse_run_status(s.text_at(5));
+      row.attempts = static_cast<int>(s.int64_at(6));
+      out.push_back(std::move(row));
+    }
+    return out;
+  });
+}
+
+std::int64_t Store::cancel_campaign(std::int64_t campaign_id) {
+  return guarded(mutex_, "cancel_campaign", [&]() -> std::int64_t {
+    Transaction tx(conn_);
+    const CampaignStatus status = require_campaign(conn_, campaign_id);
+    if (status == CampaignStatus::cancelled) return 0;  // idempotent
+    if (status == CampaignStatus::done || status == CampaignStatus::failed) {
+      throw DbError("campaign " + id_text(campaign_id) + " is " + std::string(to_string(status)) +
+                    "; only queued or running campaigns can be cancelled");
+    }
+    const double now = now_unix();
+    auto mark =
+        conn_.prepare("UPDATE campaigns SET status = 'cancelled', updated_at = ? WHERE id = ?");
+    mark.bind_all(now, campaign_id).run();
+    // The campaign is already marked, so "no non-cancelled campaign links it" covers both
+    // this campaign and every other one.
+    auto cancel_runs = conn_.prepare(
+        "UPDATE runs SET status = 'cancelled', ended_at = ?, reason = ? "
+        "WHERE status = 'queued' "
+        "AND hash IN (SELECT run_hash FROM campaign_runs WHERE campaign_id = ?) "
+        "AND NOT EXISTS (SELECT 1 FROM campaign_runs cr JOIN campaigns c ON c.id = cr.campaign_id "
+        "WHERE cr.run_hash = runs.hash AND c.status <> 'cancelled')");
+    cancel_runs.bind_all(now, "campaign " + id_text(campaign_id) + " cancelled", campaign_id).run();
+    const std::int64_t cancelled = conn_.changes();
+    tx.commit();
+    return cancelled;
+  });
+}
+
+// ---------------------------------------------------------------- runs
+
+std::optional<Run> Store::claim_next_run(std::int64_t campaign_id, std::int64_t worker_pid) {
+  return guarded(mutex_, "claim_next_run", [&]() -> std::optional<Run> {
+    // IMMEDIATE holds the write lock from the SELECT to the UPDATE: no other claimer can pick
+    // the same run in between.
+    Transaction tx(conn_);
+    if (require_campaign(conn_, campaign_id) == CampaignStatus::cancelled) return std::nullopt;
+    auto next = conn_.prepare(
+        "SELECT r.hash FROM campaign_runs cr JOIN runs r ON r.hash = cr.run_hash "
+        "WHERE cr.campaign_id = ? AND r.status = 'queued' "
+        "ORDER BY cr.point_index, cr.replicate_kind, cr.replicate_index LIMIT 1");
+    next.bind_all(campaign_id);
+    if (!next.step()) return std::nullopt;
+    const std::string hash = next.text_at(0);
+    auto take = conn_.prepare(
+        "UPDATE runs SET status = 'running', attempts = attempts + 1, worker_pid = ?, "
+        "started_at = ?, ended_at = NULL, wall_time_s = NULL WHERE hash = ? AND status = 'queued'");
+    take.bind_all(worker_pid, now_unix(), hash).run();
+    if (conn_.changes() != 1) throw DbError("run " + hash + " changed while being claimed");
+    auto run = load_run(conn_, hash);
+    tx.commit();
+    return run;
+  });
+}
+
+void Store::record_result(std::string_view run_hash, const RunResult& result) {
+  guarded(mutex_, "record_result", [&] {
+    if (result.status != RunStatus::done && result.status != RunStatus::failed &&
+        result.status != RunStatus::unstable) {
+      throw DbError("status of a result must be done, failed or unstable, not " +
+                    std::string(to_string(result.status)));
+    }
+    Transaction tx(conn_);
+    const RunStatus current = require_run_status(conn_, run_hash);
+    if (current != RunStatus::running) {
+      throw DbError("run " + std::string(run_hash) + " is " + std::string(to_string(current)) +
+                    ", not running; only a claimed run can take a result");
+    }
+    auto update = conn_.prepare(
+        "UPDATE runs SET status = ?, ended_at = ?, wall_time_s = ?, reason = ? WHERE hash = ?");
+    update
+        .bind_all(to_string(result.status), now_unix(), result.wall_time_s, result.reason, run_hash)
+        .run();
+    conn_.prepare("DELETE FROM metrics WHERE run_hash = ?").bind_all(run_hash).run();
+    conn_.prepare("DELETE FROM series WHERE run_hash = ?").bind_all(run_hash).run();
+    auto metric = conn_.prepare("INSERT INTO metrics (run_hash, key, value) VALUES (?, ?, ?)");
+    for (const auto& [key, value] : result.metrics) {
+      metric.bind_all(run_hash, key, value).run();
+      metric.reset();
+    }
+    auto series = conn_.prepare("INSERT INTO series (run_hash, key, json_text) VALUES (?, ?, ?)");
+    for (const auto& [key, text] : result.series) {
+      try {
+        series.bind_all(run_hash, key, text).run();
+      } catch (const DbError& e) {
+        throw DbError("series '" + key + "': " + e.what(), e.code());
+      }
+      series.reset();
+    }
+    tx.commit();
+  });
+}
+
+RunStatus Store::fail_or_requeue(std::string_view run_hash, std::string_view reason,
+                                 int max_attempts) {
+  return guarded(mutex_, "fail_or_requeue", [&] {
+    if (max_attempts < 1) {
+      throw DbError("max_attempts must be at least 1, got " + std::to_string(max_attempts));
+    }
+    Transaction tx(conn_);
+    int attempts = 0;
+    const RunStatus current = require_run_status(conn_, run_hash, &attempts);
+    if (current != RunStatus::running) {
+      throw DbError("run " + std::string(run_hash) + " is " + std::string(to_string(current)) +
+                    ", not running");
+    }
+    RunStatus next = RunStatus::failed;
+    if (attempts < max_attempts) {
+      next = wanted_by_active_campaign(conn_, run_hash) ? RunStatus::queued : RunStatus::cancelled;
+    }
+    if (next == RunStatus::queued) {
+      auto s = conn_.prepare(
+          "UPDATE runs SET status = 'queued', reason = ?, worker_pid = NULL, started_at = NULL, "
+          "ended_at = NULL, wall_time_s = NULL WHERE hash = ?");
+      s.bind_all(reason, run_hash).run();
+    } else {
+      auto s = conn_.prepare("UPDATE runs SET status = ?, reason = ?, ended_at = ? WHERE hash = ?");
+      s.bind_all(to_string(next), reason, now_unix(), run_hash).run();
+    }
+    tx.commit();
+    return next;
+  });
+}
+
+std::int64_t Store::requeue_running() {
+  return guarded(mutex_, "requeue_running", [&] {
+    Transaction tx(conn_);
+    auto requeue = conn_.prepare(
+        "UPDATE runs SET status = 'queued', worker_pid = NULL, started_at = NULL, ended_at = NULL, "
+        "wall_time_s = NULL, reason = 'requeued: its orchestrator stopped while it ran' "
+        "WHERE status = 'running' AND EXISTS (SELECT 1 FROM campaign_runs cr JOIN campaigns c "
+        "ON c.id = cr.campaign_id WHERE cr.run_hash = runs.hash AND c.status <> 'cancelled')");
+    requeue.run();
+    const std::int64_t requeued = conn_.changes();
+    // What is left running belongs only to cancelled campaigns.
+    auto cancel = conn_.prepare(
+        "UPDATE runs SET status = 'cancelled', ended_at = ?, "
+        "reason = 'cancelled: its orchestrator stopped and no active campaign needs it' "
+        "WHERE status = 'running'");
+    cancel.bind_all(now_unix()).run();
+    tx.commit();
+    return requeued;
+  });
+}
+
+std::optional<RunRecord> Store::get_run(std::string_view run_hash) {
+  return guarded(mutex_, "get_run", [&]() -> std::optional<RunRecord> {
+    Transaction tx(conn_, Transaction::Kind::deferred);  // run and results from one snapshot
+    auto run = load_run(conn_, run_hash);
+    if (!run) return std::nullopt;
+    RunRecord record{std::move(*run), {}, {}};
+    auto m = conn_.prepare("SELECT key, value FROM metrics WHERE run_hash = ?");
+    m.bind_all(run_hash);
+    while (m.step()) record.metrics.emplace(m.text_at(0), m.double_at(1));
+    auto s = conn_.prepare("SELECT key, json_text FROM series WHERE run_hash = ?");
+    s.bind_all(run_hash);
+    while (s.step()) record.series.emplace(s.text_at(0), s.text_at(1));
+    return record;
+  });
+}
+
+std::vector<MetricRow> Store::campaign_metrics(std::int64_t campaign_id) {
+  return guarded(mutex_, "campaign_metrics", [&] {
+    Transaction tx(conn_, Transaction::Kind::deferred);
+    require_campaign(conn_, campaign_id);
+    auto s = conn_.prepare(
+        "SELECT cr.point_index, cr.replicate_kind, cr.replicate_index, cr.factors_json, "
+        "r.hash, r.status, m.key, m.value "
+        "FROM campaign_runs cr JOIN runs r ON r.hash = cr.run_hash "
+        "JOIN metrics m ON m.run_hash = r.hash WHERE cr.campaign_id = ? "
+        "ORDER BY cr.point_index, cr.replicate_kind, cr.replicate_index, m.key");
+    s.bind_all(campaign_id);
+    std::vector<MetricRow> out;
+    while (s.step()) {
+      MetricRow row;
+      row.point_index = s.int64_at(0);
+      row.replicate_kind = s.text_at(1);
+      row.replicate_index = s.int64_at(2);
+      row.factors_json = s.text_at(3);
+      row.run_hash = s.text_at(4);
+      row.run_status = parse_run_status(s.text_at(5));
+      row.key = s.text_at(6);
+      row.value = s.double_at(7);
+      out.push_back(std::move(row));
+    }
+    return out;
+  });
+}
+
+// ---------------------------------------------------------------- events
+
+std::int64_t Store::add_event(std::string_view kind, std::string_view message,
+                              std::optional<std::int64_t> campaign_id,
+                              std::optional<std::string> run_hash) {
+  return guarded(mutex_, "add_event", [&] {
+    auto s = conn_.prepare(
+        "INSERT INTO events (ts, campaign_id, run_hash, kind, message) VALUES (?, ?, ?, ?, ?)");
+    s.bind_all(now_unix(), campaign_id, run_hash, kind, message).run();
+    return conn_.last_insert_rowid();
+  });
+}
+
+std::vector<Event> Store::list_events(std::optional<std::int64_t> campaign_id,
+                                      std::int64_t after_id, std::int64_t limit) {
+  return guarded(mutex_, "list_events", [&] {
+    auto s = conn_.prepare(
+        "SELECT id, ts, campaign_id, run_hash, kind, message FROM events "
+        "WHERE id > ?1 AND (?2 IS NULL OR campaign_id = ?2) ORDER BY id LIMIT ?3");
+    s.bind(1, after_id).bind(2, campaign_id).bind(3, limit);
+    std::vector<Event> out;
+    while (s.step()) {
+      Event e;
+      e.id = s.int64_at(0);
+      e.ts = s.double_at(1);
+      e.campaign_id = s.optional_int64_at(2);
+      e.run_hash = s.optional_text_at(3);
+      e.kind = s.text_at(4);
+      e.message = s.text_at(5);
+      out.push_back(std::move(e));
+    }
+    return out;
+  });
+}
+
+std::string Store::integrity_check() {
+  return guarded(mutex_, "integrity_check", [&] {
+    auto s = conn_.prepare("PRAGMA integrity_check");
+    std::string text;
+    while (s.step()) {
+      if (!text.empty()) text += '\n';
+      text += s.text_at(0);
+    }
+    return text;
+  });
+}
+
+}  // namespace ss::db

@@ -1,0 +1,188 @@
+#pragma once
+// Persistent state of campaigns, runs, results and events in one SQLite file, shared by the
+// orchestrator, its API threads and other processes. Every method that changes state is one
+// transaction, so a process killed at any moment leaves the database consistent.
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "db/sqlite.hpp"
+
+namespace ss::db {
+
+enum class RunStatus { queued, running, done, failed, cancelled, unstable };
+enum class CampaignStatus { queued, running, done, failed, cancelled };
+
+std::string_view to_string(RunStatus status);
+std::string_view to_string(CampaignStatus status);
+RunStatus parse_run_status(std::string_view text);  // DbError on an unknown name
+CampaignStatus parse_campaign_status(std::string_view text);
+
+// One design point (or one replicate of it) of a new campaign, with the run that computes it.
+// (point_index, replicate_kind, replicate_index) must be unique within the campaign.
+struct PointRun {
+  std::int64_t point_index = 0;
+  std::string replicate_kind = "none";  // e.g. "none", "same_state", "new_generation"
+  std::int64_t replicate_index = 0;
+  std::string factors_json = "{}";  // the factor values of this point
+  std::string run_hash;             // lowercase hex content hash of scene_json and seed
+  std::string scene_json;           // the fully resolved scene
+  std::uint64_t seed = 0;
+};
+
+struct Campaign {
+  std::int64_t id = 0;
+  std::string name;
+  std::string spec_json;
+  CampaignStatus status = CampaignStatus::queued;
+  double created_at = 0;  // unix seconds
+  double updated_at = 0;
+};
+
+struct Run {
+  std::string hash;
+  std::string scene_json;
+  std::uint64_t seed = 0;
+  RunStatus status = RunStatus::queued;
+  int attempts = 0;  // how many times the run was claimed (launched)
+  std::optional<std::int64_t> worker_pid;
+  std::optional<double> started_at;  // unix seconds
+  std::optional<double> ended_at;
+  std::string reason;  // error or reason text of the last failure, requeue or cancel
+  std::optional<double> wall_time_s;
+};
+
+struct RunRecord {
+  Run run;
+  std::map<std::string, double> metrics;
+  std::map<std::string, std::string> series;  // key -> JSON text
+};
+
+// What a worker reported for a run. `status` is done, failed or unstable.
+struct RunResult {
+  RunStatus status = RunStatus::done;
+  std::map<std::string, double> metrics;      // NaN is stored (as NULL) and read back as NaN
+  std::map<std::string, std::string> series;  // key -> JSON text; must be valid JSON
+  double wall_time_s = 0;
+  std::string reason;
+};
+
+// Counted over the campaign's links: a run shared by two points counts twice.
+struct Progress {
+  std::int64_t total = 0;
+  std::int64_t queued = 0;
+  std::int64_t running = 0;
+  std::int64_t done = 0;
+  std::int64_t failed = 0;
+  std::int64_t cancelled = 0;
+  std::int64_t unstable = 0;
+  bool finished() const { return queued == 0 && running == 0; }
+};
+
+// One link of a campaign with the current state of its run.
+struct CampaignRun {
+  std::int64_t point_index = 0;
+  std::string replicate_kind;
+  std::int64_t replicate_index = 0;
+  std::string factors_json;
+  std::string run_hash;
+  RunStatus status = RunStatus::queued;
+  int attempts = 0;
+};
+
+// One metric of one design point, the shape the analysers read.
+struct MetricRow {
+  std::int64_t point_index = 0;
+  std::string replicate_kind;
+  std::int64_t replicate_index = 0;
+  std::string factors_json;
+  std::string run_hash;
+  RunStatus run_status = RunStatus::done;
+  std::string key;
+  double value = 0;  // NaN where the worker reported NaN
+};
+
+struct Event {
+  std::int64_t id = 0;
+  double ts = 0;  // unix seconds
+  std::optional<std::int64_t> campaign_id;
+  std::optional<std::string> run_hash;
+  std::string kind;
+  std::string message;
+};
+
+struct StoreOptions {
+  // How long a writer waits for another connection's write transaction before DbError(BUSY).
+  int busy_timeout_ms = 10000;
+};
+
+// One connection to the database. The methods lock an internal mutex, so a Store may be shared
+// by threads; several Stores (threads or processes) on the same file are also safe. Do not use a
+// Store across fork(): open a new one in the child.
+class Store {
+ public:
+  // Opens (creating if needed) and migrates the database. Refuses a newer schema version.
+  explicit Store(const std::string& path, StoreOptions options = {});
+  Store(const Store&) = delete;
+  Store& operator=(const Store&) = delete;
+
+  static int schema_version();  // the version this build writes
+
+  // --- campaigns
+  // Inserts the campaign, its links and the runs whose hash is new (as queued), all or
+  // nothing. A point whose run exists reuses it: done/failed/unstable results are kept and
+  // queued/running runs are shared; a cancelled run is queued again with fresh attempts.
+  // Refuses a known hash whose stored scene or seed differ from the point's.
+  std::int64_t create_campaign(std::string_view name, std::string_view spec_json,
+                               const std::vector<PointRun>& points);
+  std::optional<Campaign> get_campaign(std::int64_t id);
+  std::vector<Campaign> list_campaigns();  // newest first
+  // For queued/running/done/failed. Cancelling goes through cancel_campaign(), and a
+  // cancelled campaign stays cancelled.
+  void set_campaign_status(std::int64_t id, CampaignStatus status);
+  Progress campaign_progress(std::int64_t campaign_id);
+  std::vector<CampaignRun> campaign_runs(std::int64_t campaign_id);  // by point, replicate
+  // Its queued runs become cancelled, except those another non-cancelled campaign links.
+  // Running runs are left to finish or be stopped by the scheduler. Returns runs cancelled.
+  std::int64_t cancel_campaign(std::int64_t campaign_id);
+
+  // --- runs
+  // Atomically takes the campaign's first queued run (by point, replicate): status running,
+  // attempts + 1, worker_pid, started_at. nullopt when none is queued or the campaign is
+  // cancelled. No two claimers, in any thread or process, get the same run.
+  std::optional<Run> claim_next_run(std::int64_t campaign_id, std::int64_t worker_pid);
+  // Stores a running run's outcome, metrics and series in one transaction (replacing any).
+  void record_result(std::string_view run_hash, const RunResult& result);
+  // A running run that failed: queued again if attempts < max_attempts, else failed; the
+  // reason is kept either way. A run no longer linked by a non-cancelled campaign becomes
+  // cancelled instead of queued. Returns the new status.
+  RunStatus fail_or_requeue(std::string_view run_hash, std::string_view reason, int max_attempts);
+  // On resume after the orchestrator died: every running run goes back to queued (attempts
+  // kept, so runs that crash the orchestrator still run out of retries), or to cancelled if no
+  // non-cancelled campaign links it. Returns how many were queued again.
+  std::int64_t requeue_running();
+  std::optional<RunRecord> get_run(std::string_view run_hash);
+  // Rows of every metric of every linked run that has metrics, by point, replicate, key.
+  std::vector<MetricRow> campaign_metrics(std::int64_t campaign_id);
+
+  // --- events
+  std::int64_t add_event(std::string_view kind, std::string_view message,
+                         std::optional<std::int64_t> campaign_id = std::nullopt,
+                         std::optional<std::string> run_hash = std::nullopt);
+  // Oldest first; only those with id > after_id (for polling); campaign_id filters if given.
+  std::vector<Event> list_events(std::optional<std::int64_t> campaign_id = std::nullopt,
+                                 std::int64_t after_id = 0, std::int64_t limit = 1000);
+
+  // PRAGMA integrity_check's text: "ok" for a sound database.
+  std::string integrity_check();
+
+ private:
+  std::mutex mutex_;
+  Connection conn_;
+};
+
+}  // namespace ss::db
