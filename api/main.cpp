@@ -10,7 +10,11 @@ void usage() {
   std::cerr << "usage: spreadsense <command> [options]\n"
                "  scene --preset NAME              print a complete scene\n"
                "  sim SCENE.json --out DIR [--threads N]\n"
-               "                                   run one scene, write DIR/result.json\n";
+               "                                   run one scene, write DIR/result.json\n"
+               "  worker --job FILE --out DIR [--threads N]\n"
+               "                                   run one resolved scene for the orchestrator:\n"
+               "                                   JSON-lines progress, SIGTERM cancels\n"
+               "exit codes: 0 ok, 1 failure, 2 invalid input, 3 unstable, 4 cancelled\n";
 }
 }  // namespace
 
@@ -23,6 +27,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 2, argv + argc);
   if (cmd == "scene") return ss::cmd_scene(args);
   if (cmd == "sim") return ss::cmd_sim(args);
+  if (cmd == "worker") return ss::cmd_worker(args);
   if (cmd == "--help" || cmd == "-h" || cmd == "help") {
     usage();
     return ss::kExitOk;

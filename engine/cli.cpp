@@ -1,7 +1,10 @@
 #include "engine/cli.hpp"
 
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
+
+#include <atomic>
 
 #include <cerrno>
 #include <cstdio>
@@ -51,6 +54,27 @@ void make_dirs(const std::string& path) {
 }
 
 namespace {
+
+std::atomic<bool> g_cancel{false};
+extern "C" void on_terminate(int) { g_cancel.store(true); }
+
+void install_cancel_handler() {
+  struct sigaction sa {};
+  sa.sa_handler = on_terminate;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGTERM, &sa, nullptr);
+  sigaction(SIGINT, &sa, nullptr);
+}
+
+int exit_code_for(RunStatus s) {
+  switch (s) {
+    case RunStatus::Ok: return kExitOk;
+    case RunStatus::Unstable: return kExitUnstable;
+    case RunStatus::Cancelled: return kExitCancelled;
+    case RunStatus::Failed: return kExitFailure;
+  }
+  return kExitFailure;
+}
 
 json parse_json_text(const std::string& text, const std::string& source) {
   try {
@@ -137,6 +161,8 @@ int cmd_sim(const std::vector<std::string>& args) {
     RunOptions opts;
     opts.threads = threads;
     opts.out_dir = out_dir;
+    install_cancel_handler();
+    opts.cancel = &g_cancel;
     const bool tty = !quiet && ::isatty(STDERR_FILENO);
     if (tty) opts.progress = progress_bar;
     Result res = scene->run(opts);
@@ -145,14 +171,79 @@ int cmd_sim(const std::vector<std::string>& args) {
     std::cout << json{{"status", run_status_name(res.status)}, {"reason", res.reason},
                       {"metrics", res.metrics}, {"timings", res.timings}}.dump(2)
               << "\n";
-    if (res.status == RunStatus::Ok) return kExitOk;
-    if (res.status == RunStatus::Unstable) return kExitUnstable;
-    return kExitFailure;
+    return exit_code_for(res.status);
   } catch (const InputError& e) {
     std::cerr << "spreadsense sim: invalid input: " << e.what() << "\n";
     return kExitInvalid;
   } catch (const std::exception& e) {
     std::cerr << "spreadsense sim: failed: " << e.what() << "\n";
+    return kExitFailure;
+  }
+}
+
+int cmd_worker(const std::vector<std::string>& args) {
+  std::string job, out_dir;
+  int threads = 1;
+  for (size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--job" && i + 1 < args.size()) job = args[++i];
+    else if (args[i] == "--out" && i + 1 < args.size()) out_dir = args[++i];
+    else if (args[i] == "--threads" && i + 1 < args.size()) {
+      char* end = nullptr;
+      const long t = std::strtol(args[++i].c_str(), &end, 10);
+      if (!end || *end || t < 1 || t > 256) {
+        std::cerr << "spreadsense worker: --threads must be an integer in [1, 256]\n";
+        return kExitInvalid;
+      }
+      threads = static_cast<int>(t);
+    } else {
+      std::cerr << "usage: spreadsense worker --job FILE --out DIR [--threads N]\n";
+      return kExitInvalid;
+    }
+  }
+  if (job.empty() || out_dir.empty()) {
+    std::cerr << "usage: spreadsense worker --job FILE --out DIR [--threads N]\n";
+    return kExitInvalid;
+  }
+  install_cancel_handler();
+  std::unique_ptr<Scene> scene;
+  try {
+    scene = parse_scene(parse_json_text(read_text_file(job, "job"), job));
+  } catch (const InputError& e) {
+    std::cout << json{{"event", "error"}, {"field", e.field()}, {"message", e.what()}}.dump() << std::endl;
+    std::cerr << "spreadsense worker: invalid job: " << e.what() << "\n";
+    return kExitInvalid;
+  }
+  try {
+    make_dirs(out_dir);
+    RunOptions opts;
+    opts.threads = threads;
+    opts.out_dir = out_dir;
+    opts.cancel = &g_cancel;
+    opts.progress = [](const Progress& p) {
+      std::cout << json{{"event", "progress"},
+                        {"phase", p.phase},
+                        {"sim_time_s", p.sim_time_s},
+                        {"fraction", p.fraction},
+                        {"particle_steps_per_s", p.particle_steps_per_s},
+                        {"eta_s", p.eta_s}}
+                       .dump()
+                << std::endl;
+    };
+    std::cout << json{{"event", "start"}, {"pid", ::getpid()}}.dump() << std::endl;
+    Result res = scene->run(opts);
+    if (g_cancel.load() && res.status == RunStatus::Ok) {
+      res.status = RunStatus::Cancelled;
+      res.reason = "cancelled by SIGTERM";
+    }
+    write_file_atomic(out_dir + "/result.json", res.to_json().dump(2) + "\n");
+    std::cout << json{{"event", "done"}, {"status", run_status_name(res.status)}, {"reason", res.reason}}.dump()
+              << std::endl;
+    return exit_code_for(res.status);
+  } catch (const InputError& e) {
+    std::cerr << "spreadsense worker: invalid input: " << e.what() << "\n";
+    return kExitInvalid;
+  } catch (const std::exception& e) {
+    std::cerr << "spreadsense worker: failed: " << e.what() << "\n";
     return kExitFailure;
   }
 }

@@ -6,10 +6,20 @@
 namespace ss {
 
 // Exit codes shared by every subcommand.
-enum ExitCode : int { kExitOk = 0, kExitFailure = 1, kExitInvalid = 2, kExitUnstable = 3 };
+// A cancelled run (SIGTERM) exits with kExitCancelled.
+enum ExitCode : int {
+  kExitOk = 0,
+  kExitFailure = 1,
+  kExitInvalid = 2,
+  kExitUnstable = 3,
+  kExitCancelled = 4
+};
 
 int cmd_scene(const std::vector<std::string>& args);
 int cmd_sim(const std::vector<std::string>& args);
+// `worker --job FILE --out DIR`: one resolved scene, progress as JSON lines on stdout,
+// DIR/result.json written atomically, SIGTERM stops at the next step boundary.
+int cmd_worker(const std::vector<std::string>& args);
 
 // Reads a JSON file; InputError naming the file on failure.
 std::string read_text_file(const std::string& path, const std::string& field);

@@ -24,3 +24,10 @@ std::vector<Vec3> place_without_overlap(const std::vector<double>& radii, Placem
 double sphere_slab_volume(double z, double r, double a, double b);
 
 }  // namespace ss
+
+namespace ss {
+class System;
+// Replicates "from the same initial state": the same positions, with every velocity nudged by
+// a seeded random vector of the given amplitude (m/s). replicate 0 leaves the state as is.
+void perturb_velocities(System& sys, uint64_t seed, int64_t replicate, double amplitude);
+}  // namespace ss

@@ -73,11 +73,13 @@ CommonScene parse_common(ObjectReader& r, double default_gravity) {
   if (r.has("dt_s")) c.dt_s = r.number_excl("dt_s", 0, true, 1e-3, false);
   c.dt_fraction = r.number_excl("dt_fraction", 0, true, 1.0, false, &c.dt_fraction);
   c.seed = static_cast<uint64_t>(r.integer_or("seed", 1, 0, (1LL << 53)));
+  c.replicate = r.integer_or("replicate", 0, 0, 1000000);
   c.gamma_reference_E =
       r.number_excl("surface_energy_reference_E_Pa", 0, true, 1e13, false, &c.gamma_reference_E);
   c.overlap_abort = r.number_excl("overlap_abort", 0, true, 1.0, false, &c.overlap_abort);
   c.max_speed = r.number_excl("max_speed_m_s", 0, true, 1e4, false, &c.max_speed);
   c.gravity = r.number_or("gravity_m_s2", default_gravity, 0.0, 1e4);
+  c.general_kernel = r.string_or("kernel", "auto", {"auto", "general"}) == "general";
   // physics.md: gamma is stated at the reference modulus; keep adhesion equivalent at E_sim.
   c.contact = c.contact_input;
   for (auto& p : c.contact)
@@ -101,10 +103,12 @@ json common_to_json(const CommonScene& c) {
   j["dt_fraction"] = c.dt_fraction;
   if (c.dt_s) j["dt_s"] = *c.dt_s;
   j["seed"] = c.seed;
+  j["replicate"] = c.replicate;
   j["surface_energy_reference_E_Pa"] = c.gamma_reference_E;
   j["overlap_abort"] = c.overlap_abort;
   j["max_speed_m_s"] = c.max_speed;
   j["gravity_m_s2"] = c.gravity;
+  j["kernel"] = c.general_kernel ? "general" : "auto";
   return j;
 }
 
@@ -116,6 +120,7 @@ SystemConfig make_config(const CommonScene& c, int threads) {
   cfg.overlap_abort = c.overlap_abort;
   cfg.max_speed = c.max_speed;
   cfg.threads = threads;
+  cfg.force_general_kernel = c.general_kernel;
   return cfg;
 }
 
@@ -126,20 +131,24 @@ double resolve_dt(const CommonScene& c, const System& sys) {
 std::unique_ptr<Scene> parse_scene(const json& j) {
   ObjectReader r(j, "");
   const std::string kind =
-      r.string("kind", {"collision", "pull_off", "rolling", "packing"});
+      r.string("kind", {"collision", "pull_off", "rolling", "packing", "function"});
+  if (kind == "function") return parse_function(r);
   if (kind == "collision") return parse_collision(r);
   if (kind == "pull_off") return parse_pull_off(r);
   if (kind == "rolling") return parse_rolling(r);
   return parse_packing(r);
 }
 
-std::vector<std::string> preset_names() { return {"collision", "pull_off", "rolling", "packing"}; }
+std::vector<std::string> preset_names() {
+  return {"collision", "pull_off", "rolling", "packing", "function"};
+}
 
 json preset_scene(const std::string& name) {
   if (name == "collision") return preset_collision();
   if (name == "pull_off") return preset_pull_off();
   if (name == "rolling") return preset_rolling();
   if (name == "packing") return preset_packing();
+  if (name == "function") return preset_function();
   std::string list;
   for (const auto& n : preset_names()) list += (list.empty() ? "" : ", ") + n;
   throw InputError("preset", "unknown preset \"" + name + "\"; known: " + list);

@@ -47,10 +47,14 @@ struct CommonScene {
   double dt_fraction = 0.1;
   std::optional<double> dt_s;
   uint64_t seed = 1;
+  // Replicate index: 0 is the run itself; k > 0 replays the same initial state with a tiny
+  // seeded perturbation (a replicate "from the same initial state").
+  int64_t replicate = 0;
   double gamma_reference_E = 2e8;
   double overlap_abort = 0.05;
   double max_speed = 100.0;
   double gravity = 9.81;
+  bool general_kernel = false;  // "kernel": "general" compiles every effect in (for comparisons)
 };
 
 // Reads the shared keys; `r` keeps track of what was read so the kind can finish().
@@ -95,9 +99,11 @@ std::unique_ptr<Scene> parse_collision(ObjectReader& r);
 std::unique_ptr<Scene> parse_pull_off(ObjectReader& r);
 std::unique_ptr<Scene> parse_rolling(ObjectReader& r);
 std::unique_ptr<Scene> parse_packing(ObjectReader& r);
+std::unique_ptr<Scene> parse_function(ObjectReader& r);
 json preset_collision();
 json preset_pull_off();
 json preset_rolling();
 json preset_packing();
+json preset_function();
 
 }  // namespace ss

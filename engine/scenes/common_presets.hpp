@@ -18,10 +18,12 @@ inline json reference_common(const char* kind, double gravity) {
           {"contact", reference_contact(0.0005)},
           {"dt_fraction", 0.1},
           {"seed", 1},
+          {"replicate", 0},
           {"surface_energy_reference_E_Pa", 2e8},
           {"overlap_abort", 0.05},
           {"max_speed_m_s", 100.0},
-          {"gravity_m_s2", gravity}};
+          {"gravity_m_s2", gravity},
+          {"kernel", "auto"}};
 }
 
 }  // namespace ss

@@ -50,6 +50,7 @@ struct PackingScene : Scene {
       const auto pos = place_without_overlap(radii, reg, rng);
       for (size_t i = 0; i < radii.size(); ++i) sys.add_particle(radii[i], pos[i], {}, {}, static_cast<int64_t>(i + 1));
     }
+    perturb_velocities(sys, c.seed, c.replicate, 1e-4);
     add_box_walls(sys);
     sys.set_dt(resolve_dt(c, sys));
     sys.initialize();

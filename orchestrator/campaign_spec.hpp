@@ -1,0 +1,80 @@
+#pragma once
+// The campaign file: a base scene, factors, a design, replicates, metrics and limits
+// (orchestrator/README.md). Parsing refuses a bad file with the JSON path of the offending field
+// and the reason (ss::InputError), before anything is stored.
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engine/input_error.hpp"
+
+namespace ss::campaign {
+
+// The parameters that live per contact type under the scene's `contact` object.
+inline constexpr std::array<const char*, 4> kContactParams = {
+    "surface_energy", "sliding_friction", "rolling_friction", "restitution"};
+inline constexpr std::array<const char*, 3> kContactTypes = {"po/po", "po/pl", "po/bl"};
+
+bool is_contact_param(const std::string& param);
+
+struct FactorSpec {
+  std::string param;    // a contact parameter, a numeric scene field, or a dotted path into one
+  std::string contact;  // "po/po", "po/pl", "po/bl" or "all"; empty where no contact applies
+  std::vector<double> levels;                 // for oat and full_factorial
+  std::optional<std::array<double, 2>> bounds;  // [lo, hi], for lhs, sobol and morris
+  // The name reports use: PARAM@CONTACT, or PARAM where no contact applies.
+  std::string name() const { return contact.empty() ? param : param + "@" + contact; }
+};
+
+struct DesignSpec {
+  std::string type;        // oat, full_factorial, lhs, sobol, morris
+  std::size_t n = 0;       // lhs: points; sobol: base samples N
+  std::size_t r = 0;       // morris: trajectories
+  std::size_t levels = 4;  // morris: grid levels (even)
+  std::uint64_t seed = 0;  // lhs, sobol, morris
+};
+
+struct ReplicateSpec {
+  // Runs from the point's own initial state (same seed, `replicate` = 1, 2, ...), counting the
+  // point's own run: 3 means the point and two replicates of it.
+  int same_initial_state = 1;
+  // Extra runs from new random generations (the seed changed deterministically).
+  int new_generation = 0;
+  // Replicate every design point, not only the reference (oat's row 0).
+  bool every_point = false;
+};
+
+struct LimitsSpec {
+  std::size_t max_runs = 10000;  // refuse designs that would make more runs than this
+  double run_timeout_s = 3600;   // per attempt; SIGTERM, then SIGKILL after a grace period
+  int max_attempts = 3;          // launches of one run before it is marked failed
+};
+
+struct CampaignSpec {
+  std::string name;
+  json base_scene;  // preset + overrides merged, or the whole scene as given
+  std::vector<FactorSpec> factors;
+  DesignSpec design;
+  ReplicateSpec replicates;
+  std::vector<std::string> metrics;  // empty: every metric the runs report
+  LimitsSpec limits;
+  json source;            // the file's JSON, as stored with the campaign
+  std::string spec_hash;  // SHA-256 of source.dump(): the campaign's identity for resume
+};
+
+// Reads and checks the file's structure and the base scene (through parse_scene). The rules that
+// need the design expanded (levels in physical range, run count) are checked by plan_campaign().
+// Throws InputError; its field() is the JSON path, e.g. "factors[1].contact".
+CampaignSpec parse_campaign_spec(const json& j);
+
+// The base scene's value of a factor, if the scene holds one (for `all`, only if the three
+// contact types agree).
+std::optional<double> base_value(const json& scene, const FactorSpec& factor);
+
+// `scene` with the factor set to `value` (`all` sets the three contact types). An integer
+// scene field stays an integer (rounded), so the same run always dumps to the same text.
+json apply_factor(json scene, const FactorSpec& factor, double value);
+
+}  // namespace ss::campaign
