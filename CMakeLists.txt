@@ -29,6 +29,8 @@ endif()
 if(CMAKE_BUILD_TYPE STREQUAL "Release")
   # Portable optimisation: no -march=native so results and binaries travel between machines.
   add_compile_options(-O3)
+  # No caller reads errno from maths functions; this lets sqrt compile to one instruction.
+  add_compile_options(-fno-math-errno)
 endif()
 
 find_package(OpenMP REQUIRED)

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "engine/cli.hpp"
+#include "orchestrator/cli_campaign.hpp"
 
 namespace {
 void usage() {
@@ -14,6 +15,8 @@ void usage() {
                "  worker --job FILE --out DIR [--threads N]\n"
                "                                   run one resolved scene for the orchestrator:\n"
                "                                   JSON-lines progress, SIGTERM cancels\n"
+               "  campaign run|status|report|cancel --db PATH ...\n"
+               "                                   sensitivity campaigns (campaign --help)\n"
                "exit codes: 0 ok, 1 failure, 2 invalid input, 3 unstable, 4 cancelled\n";
 }
 }  // namespace
@@ -28,6 +31,7 @@ int main(int argc, char** argv) {
   if (cmd == "scene") return ss::cmd_scene(args);
   if (cmd == "sim") return ss::cmd_sim(args);
   if (cmd == "worker") return ss::cmd_worker(args);
+  if (cmd == "campaign") return ss::cmd_campaign(args);
   if (cmd == "--help" || cmd == "-h" || cmd == "help") {
     usage();
     return ss::kExitOk;

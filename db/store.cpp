@@ -494,6 +494,57 @@ std::int64_t Store::requeue_running() {
   });
 }
 
+bool Store::set_run_worker(std::string_view run_hash, std::int64_t worker_pid,
+                           std::optional<std::int64_t> log_campaign_id) {
+  return guarded(mutex_, "set_run_worker", [&] {
+    Transaction tx(conn_);
+    int attempts = 0;
+    require_run_status(conn_, run_hash, &attempts);
+    auto s = conn_.prepare("UPDATE runs SET worker_pid = ? WHERE hash = ? AND status = 'running'");
+    s.bind_all(worker_pid, run_hash).run();
+    const bool updated = conn_.changes() == 1;
+    if (updated && log_campaign_id) {
+      auto e = conn_.prepare(
+          "INSERT INTO events (ts, campaign_id, run_hash, kind, message) VALUES (?, ?, ?, ?, ?)");
+      e.bind_all(now_unix(), *log_campaign_id, run_hash, "run_started",
+                 "attempt " + std::to_string(attempts) + ", worker " + std::to_string(worker_pid))
+          .run();
+    }
+    tx.commit();
+    return updated;
+  });
+}
+
+bool Store::cancel_run(std::string_view run_hash, std::string_view reason) {
+  return guarded(mutex_, "cancel_run", [&] {
+    Transaction tx(conn_);
+    require_run_status(conn_, run_hash);
+    auto s = conn_.prepare(
+        "UPDATE runs SET status = 'cancelled', reason = ?, ended_at = ? "
+        "WHERE hash = ? AND status IN ('queued', 'running')");
+    s.bind_all(reason, now_unix(), run_hash).run();
+    const bool cancelled = conn_.changes() == 1;
+    tx.commit();
+    return cancelled;
+  });
+}
+
+RunTimes Store::campaign_run_times(std::int64_t campaign_id) {
+  return guarded(mutex_, "campaign_run_times", [&] {
+    Transaction tx(conn_, Transaction::Kind::deferred);
+    require_campaign(conn_, campaign_id);
+    auto s = conn_.prepare(
+        "SELECT count(*), coalesce(avg(wall_time_s), 0) FROM runs WHERE wall_time_s IS NOT NULL "
+        "AND hash IN (SELECT run_hash FROM campaign_runs WHERE campaign_id = ?)");
+    s.bind_all(campaign_id);
+    s.step();
+    RunTimes t;
+    t.runs = s.int64_at(0);
+    t.mean_wall_time_s = s.double_at(1);
+    return t;
+  });
+}
+
 std::optional<RunRecord> Store::get_run(std::string_view run_hash) {
   return guarded(mutex_, "get_run", [&]() -> std::optional<RunRecord> {
     Transaction tx(conn_, Transaction::Kind::deferred);  // run and results from one snapshot

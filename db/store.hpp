@@ -83,6 +83,11 @@ struct Progress {
   bool finished() const { return queued == 0 && running == 0; }
 };
 
+struct RunTimes {
+  std::int64_t runs = 0;  // distinct runs with a wall time
+  double mean_wall_time_s = 0;
+};
+
 // One link of a campaign with the current state of its run.
 struct CampaignRun {
   std::int64_t point_index = 0;
@@ -165,7 +170,18 @@ class Store {
   // kept, so runs that crash the orchestrator still run out of retries), or to cancelled if no
   // non-cancelled campaign links it. Returns how many were queued again.
   std::int64_t requeue_running();
+  // Records which worker (pid, or an executor's job id) runs a claimed run, so a restarted
+  // orchestrator can find it again. Only for running runs; returns whether one was updated.
+  // With a campaign id, also logs a "run_started" event ("attempt N, worker P") in the same
+  // transaction: one commit per launch instead of two.
+  bool set_run_worker(std::string_view run_hash, std::int64_t worker_pid,
+                      std::optional<std::int64_t> log_campaign_id = std::nullopt);
+  // A queued or running run becomes cancelled (the scheduler stops its worker when it sees
+  // this). Returns false if the run had already ended. DbError for an unknown hash.
+  bool cancel_run(std::string_view run_hash, std::string_view reason);
   std::optional<RunRecord> get_run(std::string_view run_hash);
+  // Mean wall time of the campaign's runs that have one (distinct runs), for ETAs.
+  RunTimes campaign_run_times(std::int64_t campaign_id);
   // Rows of every metric of every linked run that has metrics, by point, replicate, key.
   std::vector<MetricRow> campaign_metrics(std::int64_t campaign_id);
 

@@ -20,6 +20,8 @@ struct ContactConstants {
   double damp = 0;       // 2 sqrt(5/6) beta
   double gamma = 0;
   double restitution = 1;
+  double two_E = 0;        // 2 E*: S_n = 2 E* a
+  double shear_ratio = 0;  // sqrt(S_t / S_n) = sqrt(4 G* / E*)
 
   static ContactConstants make(const Material& a, const Material& b, const ContactParams& p) {
     ContactConstants c;
@@ -31,6 +33,8 @@ struct ContactConstants {
     c.restitution = p.restitution;
     c.jkr = std::sqrt(8.0 * std::numbers::pi * c.E_eff * p.surface_energy);
     c.damp = 2.0 * std::sqrt(5.0 / 6.0) * damping_ratio_beta(p.restitution);
+    c.two_E = 2.0 * c.E_eff;
+    c.shear_ratio = std::sqrt(4.0 * c.G_eff / c.E_eff);
     return c;
   }
   bool adhesive() const { return gamma > 0; }
@@ -51,13 +55,13 @@ inline ContactResult contact_force(const ContactConstants& c, const Vec3& n, dou
                                    double r_eff, double m_eff, const Vec3& v_rel, Vec3& xi,
                                    double dt) {
   const double a = std::sqrt(r_eff * delta);  // contact radius
-  const double sqrt_delta = std::sqrt(delta);
-  const double f_hertz = (4.0 / 3.0) * c.E_eff * std::sqrt(r_eff) * delta * sqrt_delta;
+  // 4/3 E* sqrt(R*) delta^(3/2) written as 4/3 E* a delta (one square root fewer).
+  const double f_hertz = (4.0 / 3.0) * c.E_eff * a * delta;
   double f_el = f_hertz;
   if constexpr (kAdhesion) f_el -= c.jkr * a * std::sqrt(a);
   const double vn = dot(v_rel, n);  // > 0 while approaching
-  const double s_n = 2.0 * c.E_eff * a;
-  const double fn = f_el + c.damp * std::sqrt(s_n * m_eff) * vn;
+  const double sqrt_sn_m = std::sqrt(c.two_E * a * m_eff);  // sqrt(S_n m*)
+  const double fn = f_el + c.damp * sqrt_sn_m * vn;
   const double fn_abs = std::fabs(fn);
 
   // Mindlin spring: rotate the old spring into the new tangent plane keeping its length,
@@ -71,7 +75,7 @@ inline ContactResult contact_force(const ContactConstants& c, const Vec3& n, dou
   }
   xi += vt * dt;
   const double k_t = 8.0 * c.G_eff * a;
-  const double eta_t = c.damp * std::sqrt(k_t * m_eff);
+  const double eta_t = c.damp * sqrt_sn_m * c.shear_ratio;  // 2 sqrt(5/6) beta sqrt(S_t m*)
   Vec3 ft = -(xi * k_t) - vt * eta_t;
   const double ft2 = dot(ft, ft);
   const double limit = c.mu_sl * fn_abs;

@@ -131,8 +131,9 @@ double resolve_dt(const CommonScene& c, const System& sys) {
 std::unique_ptr<Scene> parse_scene(const json& j) {
   ObjectReader r(j, "");
   const std::string kind =
-      r.string("kind", {"collision", "pull_off", "rolling", "packing", "function"});
+      r.string("kind", {"collision", "pull_off", "rolling", "packing", "function", "spreading"});
   if (kind == "function") return parse_function(r);
+  if (kind == "spreading") return parse_spreading(r);
   if (kind == "collision") return parse_collision(r);
   if (kind == "pull_off") return parse_pull_off(r);
   if (kind == "rolling") return parse_rolling(r);
@@ -140,7 +141,9 @@ std::unique_ptr<Scene> parse_scene(const json& j) {
 }
 
 std::vector<std::string> preset_names() {
-  return {"collision", "pull_off", "rolling", "packing", "function"};
+  return {"collision",       "pull_off",        "rolling",           "packing",
+          "function",        "spreading-smoke", "spreading-quick",   "spreading-standard",
+          "spreading-paper"};
 }
 
 json preset_scene(const std::string& name) {
@@ -149,6 +152,9 @@ json preset_scene(const std::string& name) {
   if (name == "rolling") return preset_rolling();
   if (name == "packing") return preset_packing();
   if (name == "function") return preset_function();
+  if (name.rfind("spreading-", 0) == 0)
+    for (const auto& n : preset_names())
+      if (n == name) return preset_spreading(name);
   std::string list;
   for (const auto& n : preset_names()) list += (list.empty() ? "" : ", ") + n;
   throw InputError("preset", "unknown preset \"" + name + "\"; known: " + list);

@@ -100,10 +100,12 @@ std::unique_ptr<Scene> parse_pull_off(ObjectReader& r);
 std::unique_ptr<Scene> parse_rolling(ObjectReader& r);
 std::unique_ptr<Scene> parse_packing(ObjectReader& r);
 std::unique_ptr<Scene> parse_function(ObjectReader& r);
+std::unique_ptr<Scene> parse_spreading(ObjectReader& r);
 json preset_collision();
 json preset_pull_off();
 json preset_rolling();
 json preset_packing();
 json preset_function();
+json preset_spreading(const std::string& name);  // spreading-smoke, -quick, -standard, -paper
 
 }  // namespace ss

@@ -12,6 +12,14 @@
 
 namespace ss {
 
+namespace {
+// Minimum image for a separation already below one period (centres are kept in the box);
+// `half` is +inf on bounded axes, so there it is a no-op.
+inline double min_image(double d, double L, double half) {
+  return d > half ? d - L : (d < -half ? d + L : d);
+}
+}  // namespace
+
 const char* run_status_name(RunStatus s) {
   switch (s) {
     case RunStatus::Ok: return "ok";
@@ -70,11 +78,9 @@ void System::set_status(RunStatus s, const std::string& reason) {
 }
 
 Vec3 System::separation(size_t i, size_t j) const {
-  Vec3 d{p_.x[j] - p_.x[i], p_.y[j] - p_.y[i], p_.z[j] - p_.z[i]};
-  d.x -= period_[0] * std::nearbyint(d.x * inv_period_[0]);
-  d.y -= period_[1] * std::nearbyint(d.y * inv_period_[1]);
-  d.z -= period_[2] * std::nearbyint(d.z * inv_period_[2]);
-  return d;
+  return {min_image(p_.x[j] - p_.x[i], period_[0], half_period_[0]),
+          min_image(p_.y[j] - p_.y[i], period_[1], half_period_[1]),
+          min_image(p_.z[j] - p_.z[i], period_[2], half_period_[2])};
 }
 
 void System::initialize() {
@@ -96,7 +102,7 @@ void System::initialize() {
                            " m must exceed 4 x the largest radius (" + format_number(4 * rmax) +
                            " m)");
     period_[a] = L;
-    inv_period_[a] = 1.0 / L;
+    half_period_[a] = 0.5 * L;
     // Start with every centre inside the periodic box.
     std::vector<double>& c = a == 0 ? p_.x : a == 1 ? p_.y : p_.z;
     for (double& v : c) v -= L * std::floor((v - cfg_.domain.lo[a]) / L);
@@ -106,24 +112,28 @@ void System::initialize() {
                                            cfg_.contact[static_cast<int>(ContactType::PoPo)]);
   const bool gen = cfg_.force_general_kernel;
   const bool pa = gen || pair_constants_.adhesive();
-  bool pr = gen || pair_constants_.rolling();
+  any_rolling_ = gen || pair_constants_.rolling();
   wall_constants_.clear();
-  wall_kernels_.clear();
-  any_rolling_ = pr;
   for (const auto& w : walls_) {
     auto c = ContactConstants::make(cfg_.material, wall_material(w),
                                     cfg_.contact[static_cast<int>(w.type)]);
     wall_constants_.push_back(c);
-    wall_kernels_.push_back((gen || c.adhesive()) ? &System::wall_forces<true>
-                                                  : &System::wall_forces<false>);
     any_rolling_ = any_rolling_ || c.rolling();
   }
-  if (pa && pr) pair_kernel_ = &System::pair_forces<true, true>, kernel_name_ = "adhesion+rolling";
-  else if (pa) pair_kernel_ = &System::pair_forces<true, false>, kernel_name_ = "adhesion";
-  else if (pr) pair_kernel_ = &System::pair_forces<false, true>, kernel_name_ = "rolling";
-  else pair_kernel_ = &System::pair_forces<false, false>, kernel_name_ = "hertz-mindlin";
+  // Rolling friction anywhere compiles the rolling terms in everywhere (a zero mu_ro then
+  // adds exact zeros); adhesion is chosen per contact type.
+  wall_kernels_.clear();
+  for (const auto& c : wall_constants_) {
+    const bool a = gen || c.adhesive();
+    wall_kernels_.push_back(a ? (any_rolling_ ? &System::wall_forces<true, true> : &System::wall_forces<true, false>)
+                              : (any_rolling_ ? &System::wall_forces<false, true> : &System::wall_forces<false, false>));
+  }
+  if (pa && any_rolling_) force_kernel_ = &System::forces<true, true>, kernel_name_ = "adhesion+rolling";
+  else if (pa) force_kernel_ = &System::forces<true, false>, kernel_name_ = "adhesion";
+  else if (any_rolling_) force_kernel_ = &System::forces<false, true>, kernel_name_ = "rolling";
+  else force_kernel_ = &System::forces<false, false>, kernel_name_ = "hertz-mindlin";
   if (gen) kernel_name_ = "general";
-  finish_kernel_ = (gen || any_rolling_) ? &System::finish_forces<true> : &System::finish_forces<false>;
+  if (p_.size() >= kSortMinParticles) sort_spatially();
 
   tbuf_.assign(static_cast<size_t>(cfg_.threads), ThreadBuffer{});
   const size_t n = p_.size();
@@ -137,7 +147,7 @@ void System::initialize() {
   hx_.clear(), hy_.clear(), hz_.clear();
   initialized_ = true;
   build_lists();
-  compute_forces();
+  (this->*force_kernel_)(false);
 }
 
 namespace {
@@ -323,6 +333,41 @@ void System::build_lists() {
   ++rebuilds_;
 }
 
+void System::sort_spatially() {
+  // Order particles cell by cell (z, then y, then x) so that neighbours sit close together
+  // in memory; ids keep their identity for output.
+  const size_t n = p_.size();
+  double rmax = 0;
+  for (double r : p_.r) rmax = std::max(rmax, r);
+  const double cs = std::max(2.0 * rmax + cfg_.skin, 1e-12);
+  const std::vector<double>* pos[3] = {&p_.x, &p_.y, &p_.z};
+  std::array<double, 3> lo{};
+  std::array<int64_t, 3> nc{};
+  for (int a = 0; a < 3; ++a) {
+    auto [mn, mx] = std::minmax_element(pos[a]->begin(), pos[a]->end());
+    lo[a] = *mn;
+    nc[a] = std::clamp<int64_t>(static_cast<int64_t>((*mx - *mn) / cs) + 1, 1, 1 << 20);
+  }
+  std::vector<std::pair<int64_t, size_t>> key(n);
+  for (size_t i = 0; i < n; ++i) {
+    int64_t c[3];
+    for (int a = 0; a < 3; ++a)
+      c[a] = std::clamp<int64_t>(static_cast<int64_t>(((*pos[a])[i] - lo[a]) / cs), 0, nc[a] - 1);
+    key[i] = {(c[2] * nc[1] + c[1]) * nc[0] + c[0], i};
+  }
+  std::stable_sort(key.begin(), key.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  auto permute = [&](auto& v) {
+    auto old = v;
+    for (size_t k = 0; k < n; ++k) v[k] = old[key[k].second];
+  };
+  for (auto* v : {&p_.x, &p_.y, &p_.z, &p_.vx, &p_.vy, &p_.vz, &p_.wx, &p_.wy, &p_.wz, &p_.fx,
+                  &p_.fy, &p_.fz, &p_.tx, &p_.ty, &p_.tz, &p_.r, &p_.m, &p_.inv_m, &p_.inv_I,
+                  &p_.roll})
+    permute(*v);
+  permute(p_.id);
+  permute(kinematic_);
+}
+
 bool System::needs_rebuild() const {
   if (2.0 * max_disp_ > cfg_.skin) return true;
   double wall_disp = 0;
@@ -334,14 +379,19 @@ bool System::needs_rebuild() const {
   return max_disp_ + wall_disp > cfg_.skin;
 }
 
+int System::threads_for(size_t n) const {
+  // Below a few thousand particles a step is too short to amortise a thread team.
+  return n >= kParallelMinParticles ? cfg_.threads : 1;
+}
+
 template <bool kAdhesion, bool kRolling>
-void System::pair_forces() {
+void System::forces(bool kick) {
   const size_t n = p_.size();
-  const int nt = cfg_.threads;
-  const double dt = cfg_.dt;
+  const int nt = threads_for(n);
+  const double dt = cfg_.dt, h = 0.5 * dt;
   const ContactConstants cc = pair_constants_;
   const double px = period_[0], py = period_[1], pz = period_[2];
-  const double ipx = inv_period_[0], ipy = inv_period_[1], ipz = inv_period_[2];
+  const double hx = half_period_[0], hy = half_period_[1], hz = half_period_[2];
   const double* X = p_.x.data();
   const double* Y = p_.y.data();
   const double* Z = p_.z.data();
@@ -358,9 +408,11 @@ void System::pair_forces() {
   double* HX = hx_.data();
   double* HY = hy_.data();
   double* HZ = hz_.data();
-  double max_ov = 0;
-  size_t contacts = 0;
-#pragma omp parallel num_threads(nt) reduction(max : max_ov) reduction(+ : contacts)
+  const double g = cfg_.gravity;
+  tl_max_.assign(static_cast<size_t>(nt), 0.0);
+  tl_count_.assign(static_cast<size_t>(nt), 0);
+  tl_wall_count_.assign(static_cast<size_t>(nt), 0);
+#pragma omp parallel num_threads(nt)
   {
     const int t = omp_get_thread_num();
     ThreadBuffer& tb = tbuf_[static_cast<size_t>(t)];
@@ -374,7 +426,9 @@ void System::pair_forces() {
     std::fill(fx, fx + n, 0.0), std::fill(fy, fy + n, 0.0), std::fill(fz, fz + n, 0.0);
     std::fill(tx, tx + n, 0.0), std::fill(ty, ty + n, 0.0), std::fill(tz, tz + n, 0.0);
     if constexpr (kRolling) std::fill(rl, rl + n, 0.0);
-#pragma omp for schedule(static) nowait
+    double max_ov = 0;
+    size_t contacts = 0;
+#pragma omp for schedule(static)
     for (size_t i = 0; i < n; ++i) {
       const double xi = X[i], yi = Y[i], zi = Z[i], ri = R[i], mi = M[i];
       const Vec3 vi{VX[i], VY[i], VZ[i]}, wi{WX[i], WY[i], WZ[i]};
@@ -382,26 +436,26 @@ void System::pair_forces() {
       double rolli = 0;
       for (int64_t k = off[i]; k < off[i + 1]; ++k) {
         const size_t j = static_cast<size_t>(idx[k]);
-        double dx = X[j] - xi, dy = Y[j] - yi, dz = Z[j] - zi;
-        dx -= px * std::nearbyint(dx * ipx);
-        dy -= py * std::nearbyint(dy * ipy);
-        dz -= pz * std::nearbyint(dz * ipz);
+        const double dx = min_image(X[j] - xi, px, hx);
+        const double dy = min_image(Y[j] - yi, py, hy);
+        const double dz = min_image(Z[j] - zi, pz, hz);
         const double rj = R[j], rs = ri + rj;
         const double d2 = dx * dx + dy * dy + dz * dz;
         if (d2 >= rs * rs) {
           HX[k] = 0.0, HY[k] = 0.0, HZ[k] = 0.0;  // contact broken: history ends
           continue;
         }
-        double d = std::sqrt(d2);
-        Vec3 nrm = d > 0 ? Vec3{dx / d, dy / d, dz / d} : Vec3{0, 0, 1};
+        const double d = std::sqrt(d2);
+        const double inv_d = d > 0 ? 1.0 / d : 0.0;
+        const Vec3 nrm = d > 0 ? Vec3{dx * inv_d, dy * inv_d, dz * inv_d} : Vec3{0, 0, 1};
         const double delta = rs - d;
         const double rci = ri - 0.5 * delta, rcj = rj - 0.5 * delta;  // lever arms, sum = d
         const Vec3 vj{VX[j], VY[j], VZ[j]}, wj{WX[j], WY[j], WZ[j]};
         const Vec3 vrel = (vi - vj) + cross(wi * rci + wj * rcj, nrm);
-        Vec3 h{HX[k], HY[k], HZ[k]};
+        Vec3 hist{HX[k], HY[k], HZ[k]};
         const ContactResult res = contact_force<kAdhesion>(
-            cc, nrm, delta, ri * rj / rs, mi * M[j] / (mi + M[j]), vrel, h, dt);
-        HX[k] = h.x, HY[k] = h.y, HZ[k] = h.z;
+            cc, nrm, delta, ri * rj / rs, mi * M[j] / (mi + M[j]), vrel, hist, dt);
+        HX[k] = hist.x, HY[k] = hist.y, HZ[k] = hist.z;
         const Vec3 tq = cross(nrm, res.tangential);
         fi += res.force;
         ti += tq * rci;
@@ -418,41 +472,66 @@ void System::pair_forces() {
       tx[i] += ti.x, ty[i] += ti.y, tz[i] += ti.z;
       if constexpr (kRolling) rl[i] += rolli;
     }
-  }
-  // Reduce the thread buffers in thread order and add gravity.
-  const double g = cfg_.gravity;
-#pragma omp parallel for schedule(static) num_threads(nt)
-  for (size_t i = 0; i < n; ++i) {
-    for (size_t t = 1; t < tbuf_.size(); ++t) {
-      const ThreadBuffer& tb = tbuf_[t];
-      p_.fx[i] += tb.fx[i], p_.fy[i] += tb.fy[i], p_.fz[i] += tb.fz[i];
-      p_.tx[i] += tb.tx[i], p_.ty[i] += tb.ty[i], p_.tz[i] += tb.tz[i];
-      if constexpr (kRolling) p_.roll[i] += tb.roll[i];
+    // (implicit barrier) Reduce the thread buffers in thread order, add gravity.
+    if (nt > 1) {
+#pragma omp for schedule(static)
+      for (size_t i = 0; i < n; ++i) {
+        for (int q = 1; q < nt; ++q) {
+          const ThreadBuffer& b = tbuf_[static_cast<size_t>(q)];
+          p_.fx[i] += b.fx[i], p_.fy[i] += b.fy[i], p_.fz[i] += b.fz[i];
+          p_.tx[i] += b.tx[i], p_.ty[i] += b.ty[i], p_.tz[i] += b.tz[i];
+          if constexpr (kRolling) p_.roll[i] += b.roll[i];
+        }
+        p_.fz[i] -= p_.m[i] * g;
+      }
+    } else {
+      for (size_t i = 0; i < n; ++i) p_.fz[i] -= p_.m[i] * g;
     }
-    p_.fz[i] -= p_.m[i] * g;
+    tl_max_[static_cast<size_t>(t)] = max_ov;
+    tl_count_[static_cast<size_t>(t)] = contacts;
+    for (size_t w = 0; w < walls_.size(); ++w)
+      if (walls_[w].active) (this->*wall_kernels_[w])(w, t);
+    // Rolling limit and the closing half kick, per particle.
+#pragma omp for schedule(static)
+    for (size_t i = 0; i < n; ++i) {
+      if constexpr (kRolling) apply_rolling_limit(i);
+      if (kick) {
+        const double im = p_.inv_m[i], iI = p_.inv_I[i];
+        p_.vx[i] += h * p_.fx[i] * im, p_.vy[i] += h * p_.fy[i] * im, p_.vz[i] += h * p_.fz[i] * im;
+        p_.wx[i] += h * p_.tx[i] * iI, p_.wy[i] += h * p_.ty[i] * iI, p_.wz[i] += h * p_.tz[i] * iI;
+      }
+    }
+  }
+  double max_ov = 0;
+  size_t pairs = 0, walls = 0;
+  for (int q = 0; q < nt; ++q) {
+    max_ov = std::max(max_ov, tl_max_[static_cast<size_t>(q)]);
+    pairs += tl_count_[static_cast<size_t>(q)];
+    walls += tl_wall_count_[static_cast<size_t>(q)];
   }
   last_overlap_ = max_ov;
-  counts_.pair_contacts = contacts;
+  counts_.pair_contacts = pairs;
+  counts_.wall_contacts = walls;
+  max_overlap_seen_ = std::max(max_overlap_seen_, last_overlap_);
 }
 
-template <bool kAdhesion>
-void System::wall_forces(size_t w) {
+// Called by every thread of the force region (an orphaned work-sharing loop).
+template <bool kAdhesion, bool kRolling>
+void System::wall_forces(size_t w, int t) {
   const BoxWall& wall = walls_[w];
   WallList& wl = wall_lists_[w];
   const ContactConstants cc = wall_constants_[w];
   const double dt = cfg_.dt;
-  const Vec3 vw = wall.velocity;
+  const Vec3 vw = wall.velocity, lo = wall.lo, hi = wall.hi;
   const size_t m = wl.index.size();
-  double max_ov = last_overlap_;
+  double max_ov = 0;
   size_t contacts = 0;
-  const bool rolling = any_rolling_;
-#pragma omp parallel for schedule(static) num_threads(cfg_.threads) reduction(max : max_ov) \
-    reduction(+ : contacts)
+#pragma omp for schedule(static)
   for (size_t k = 0; k < m; ++k) {
     const size_t i = static_cast<size_t>(wl.index[k]);
     const double ri = p_.r[i];
     Vec3 nrm;
-    const double dist = box_contact(wall.lo, wall.hi, {p_.x[i], p_.y[i], p_.z[i]}, nrm);
+    const double dist = box_contact(lo, hi, {p_.x[i], p_.y[i], p_.z[i]}, nrm);
     if (dist >= ri) {
       wl.hx[k] = 0.0, wl.hy[k] = 0.0, wl.hz[k] = 0.0;
       continue;
@@ -467,12 +546,12 @@ void System::wall_forces(size_t w) {
     const Vec3 tq = cross(nrm, res.tangential) * rci;
     p_.fx[i] += res.force.x, p_.fy[i] += res.force.y, p_.fz[i] += res.force.z;
     p_.tx[i] += tq.x, p_.ty[i] += tq.y, p_.tz[i] += tq.z;
-    if (rolling) p_.roll[i] += cc.mu_ro * res.fn_abs * ri;
+    if constexpr (kRolling) p_.roll[i] += cc.mu_ro * res.fn_abs * ri;
     max_ov = std::max(max_ov, delta / (2.0 * ri));
     ++contacts;
   }
-  last_overlap_ = max_ov;
-  counts_.wall_contacts += contacts;
+  tl_max_[static_cast<size_t>(t)] = std::max(tl_max_[static_cast<size_t>(t)], max_ov);
+  tl_wall_count_[static_cast<size_t>(t)] += contacts;
 }
 
 void System::apply_rolling_limit(size_t i) {
@@ -493,50 +572,33 @@ void System::apply_rolling_limit(size_t i) {
   p_.tx[i] -= stop.x * f, p_.ty[i] -= stop.y * f, p_.tz[i] -= stop.z * f;
 }
 
-template <bool kRolling>
-void System::finish_forces() {
-  if constexpr (kRolling) {
-    const size_t n = p_.size();
-#pragma omp parallel for schedule(static) num_threads(cfg_.threads)
-    for (size_t i = 0; i < n; ++i) apply_rolling_limit(i);
-  }
-}
-
-void System::compute_forces() {
-  counts_.wall_contacts = 0;
-  (this->*pair_kernel_)();
-  for (size_t w = 0; w < walls_.size(); ++w)
-    if (walls_[w].active) (this->*wall_kernels_[w])(w);
-  (this->*finish_kernel_)();
-  max_overlap_seen_ = std::max(max_overlap_seen_, last_overlap_);
-}
-
 void System::step() {
   if (!initialized_) initialize();
   if (status_ != RunStatus::Ok) return;
   const size_t n = p_.size();
   const double dt = cfg_.dt, h = 0.5 * dt;
-  const int nt = cfg_.threads;
+  const int nt = threads_for(n);
   double vmax2 = 0, disp2 = 0;
   const bool perx = cfg_.domain.periodic[0], pery = cfg_.domain.periodic[1],
              perz = cfg_.domain.periodic[2];
   const auto& dlo = cfg_.domain.lo;
   const auto& dhi = cfg_.domain.hi;
+  const double px = period_[0], py = period_[1], pz = period_[2];
+  const double hx = half_period_[0], hy = half_period_[1], hz = half_period_[2];
 #pragma omp parallel for schedule(static) num_threads(nt) reduction(max : vmax2, disp2)
   for (size_t i = 0; i < n; ++i) {
     const double im = p_.inv_m[i], iI = p_.inv_I[i];
     p_.vx[i] += h * p_.fx[i] * im, p_.vy[i] += h * p_.fy[i] * im, p_.vz[i] += h * p_.fz[i] * im;
     p_.wx[i] += h * p_.tx[i] * iI, p_.wy[i] += h * p_.ty[i] * iI, p_.wz[i] += h * p_.tz[i] * iI;
     p_.x[i] += dt * p_.vx[i], p_.y[i] += dt * p_.vy[i], p_.z[i] += dt * p_.vz[i];
-    if (perx) p_.x[i] += p_.x[i] < dlo[0] ? period_[0] : p_.x[i] >= dhi[0] ? -period_[0] : 0.0;
-    if (pery) p_.y[i] += p_.y[i] < dlo[1] ? period_[1] : p_.y[i] >= dhi[1] ? -period_[1] : 0.0;
-    if (perz) p_.z[i] += p_.z[i] < dlo[2] ? period_[2] : p_.z[i] >= dhi[2] ? -period_[2] : 0.0;
+    if (perx) p_.x[i] += p_.x[i] < dlo[0] ? px : p_.x[i] >= dhi[0] ? -px : 0.0;
+    if (pery) p_.y[i] += p_.y[i] < dlo[1] ? py : p_.y[i] >= dhi[1] ? -py : 0.0;
+    if (perz) p_.z[i] += p_.z[i] < dlo[2] ? pz : p_.z[i] >= dhi[2] ? -pz : 0.0;
     const double v2 = p_.vx[i] * p_.vx[i] + p_.vy[i] * p_.vy[i] + p_.vz[i] * p_.vz[i];
     vmax2 = std::max(vmax2, std::isfinite(v2) ? v2 : std::numeric_limits<double>::infinity());
-    double dx = p_.x[i] - x0_[i], dy = p_.y[i] - y0_[i], dz = p_.z[i] - z0_[i];
-    dx -= period_[0] * std::nearbyint(dx * inv_period_[0]);
-    dy -= period_[1] * std::nearbyint(dy * inv_period_[1]);
-    dz -= period_[2] * std::nearbyint(dz * inv_period_[2]);
+    const double dx = min_image(p_.x[i] - x0_[i], px, hx);
+    const double dy = min_image(p_.y[i] - y0_[i], py, hy);
+    const double dz = min_image(p_.z[i] - z0_[i], pz, hz);
     disp2 = std::max(disp2, dx * dx + dy * dy + dz * dz);
   }
   for (auto& w : walls_) {
@@ -555,13 +617,7 @@ void System::step() {
   }
   max_disp_ = std::sqrt(disp2);
   if (needs_rebuild()) build_lists();
-  compute_forces();
-#pragma omp parallel for schedule(static) num_threads(nt)
-  for (size_t i = 0; i < n; ++i) {
-    const double im = p_.inv_m[i], iI = p_.inv_I[i];
-    p_.vx[i] += h * p_.fx[i] * im, p_.vy[i] += h * p_.fy[i] * im, p_.vz[i] += h * p_.fz[i] * im;
-    p_.wx[i] += h * p_.tx[i] * iI, p_.wy[i] += h * p_.ty[i] * iI, p_.wz[i] += h * p_.tz[i] * iI;
-  }
+  (this->*force_kernel_)(true);
   if (!(last_overlap_ <= cfg_.overlap_abort)) {
     set_status(RunStatus::Unstable,
                std::isfinite(last_overlap_)

@@ -3,6 +3,7 @@
 // Verlet neighbour lists with contact history, velocity-Verlet integration and the
 // stability monitors of physics.md.
 #include <array>
+#include <limits>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -12,6 +13,8 @@
 #include "engine/vec3.hpp"
 
 namespace ss {
+
+inline constexpr double kInf = std::numeric_limits<double>::infinity();
 
 struct ParticleStore {
   std::vector<double> x, y, z, vx, vy, vz, wx, wy, wz;
@@ -62,6 +65,11 @@ struct ContactCounts {
 
 class System {
  public:
+  // Systems at least this large sort their particles along the cell grid once at set-up
+  // (neighbours close in memory); smaller ones keep the order particles were added in.
+  static constexpr size_t kSortMinParticles = 1024;
+  // Systems smaller than this step on one thread (a team costs more than it saves).
+  static constexpr size_t kParallelMinParticles = 2000;
   System() = default;
   explicit System(SystemConfig cfg);
 
@@ -109,13 +117,14 @@ class System {
   Vec3 separation(size_t i, size_t j) const;
 
  private:
+  // Forces of every contact, gravity, the rolling limit and (with `kick`) the closing half
+  // kick, in one parallel region.
   template <bool kAdhesion, bool kRolling>
-  void pair_forces();
-  template <bool kAdhesion>
-  void wall_forces(size_t w);
-  template <bool kRolling>
-  void finish_forces();
-  void compute_forces();
+  void forces(bool kick);
+  template <bool kAdhesion, bool kRolling>
+  void wall_forces(size_t w, int thread);
+  int threads_for(size_t n) const;
+  void sort_spatially();
   void build_lists();
   bool needs_rebuild() const;
   void apply_rolling_limit(size_t i);
@@ -126,7 +135,8 @@ class System {
   std::vector<BoxWall> walls_;
   std::vector<ContactConstants> wall_constants_;
   ContactConstants pair_constants_;
-  std::array<double, 3> period_{0, 0, 0}, inv_period_{0, 0, 0};
+  std::array<double, 3> period_{0, 0, 0};
+  std::array<double, 3> half_period_{kInf, kInf, kInf};  // +inf on bounded axes
 
   // Half neighbour list in CSR form: pairs (i, j > i); history xi per entry.
   std::vector<int64_t> nb_offset_;
@@ -148,9 +158,10 @@ class System {
   };
   std::vector<ThreadBuffer> tbuf_;
 
-  void (System::*pair_kernel_)() = nullptr;
-  std::vector<void (System::*)(size_t)> wall_kernels_;
-  void (System::*finish_kernel_)() = nullptr;
+  void (System::*force_kernel_)(bool) = nullptr;
+  std::vector<void (System::*)(size_t, int)> wall_kernels_;
+  std::vector<double> tl_max_;  // per-thread partial results of the force region
+  std::vector<size_t> tl_count_, tl_wall_count_;
   const char* kernel_name_ = "";
 
   std::vector<uint8_t> kinematic_;

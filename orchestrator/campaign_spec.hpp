@@ -13,8 +13,8 @@
 namespace ss::campaign {
 
 // The parameters that live per contact type under the scene's `contact` object.
-inline constexpr std::array<const char*, 4> kContactParams = {
-    "surface_energy", "sliding_friction", "rolling_friction", "restitution"};
+inline constexpr std::array<const char*, 4> kContactParams = {"surface_energy", "sliding_friction",
+                                                              "rolling_friction", "restitution"};
 inline constexpr std::array<const char*, 3> kContactTypes = {"po/po", "po/pl", "po/bl"};
 
 bool is_contact_param(const std::string& param);
@@ -22,7 +22,7 @@ bool is_contact_param(const std::string& param);
 struct FactorSpec {
   std::string param;    // a contact parameter, a numeric scene field, or a dotted path into one
   std::string contact;  // "po/po", "po/pl", "po/bl" or "all"; empty where no contact applies
-  std::vector<double> levels;                 // for oat and full_factorial
+  std::vector<double> levels;                   // for oat and full_factorial
   std::optional<std::array<double, 2>> bounds;  // [lo, hi], for lhs, sobol and morris
   // The name reports use: PARAM@CONTACT, or PARAM where no contact applies.
   std::string name() const { return contact.empty() ? param : param + "@" + contact; }

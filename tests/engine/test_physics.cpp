@@ -90,9 +90,10 @@ TEST_P(Restitution, MeasuredMatchesInput) {
     s = all_contacts(s, "restitution", e);
     Result r = run(s);
     ASSERT_EQ(r.status, RunStatus::Ok) << r.reason;
-    // Tolerance: the Tsuji-type damping of physics.md with beta from the linear-spring
-    // relation gives a restitution within 0.02 of the input over [0.1, 0.9] (README table).
-    EXPECT_NEAR(r.metrics["restitution_measured"].get<double>(), e, 0.02) << target;
+    // Tolerance: the damping of physics.md (beta from the linear-spring relation applied to
+    // the Hertz stiffness) gives a restitution within 0.005 of the input over [0.1, 0.9]; the
+    // largest deviation, -0.004, is at e = 0.1 (README table).
+    EXPECT_NEAR(r.metrics["restitution_measured"].get<double>(), e, 0.005) << target;
   }
 }
 

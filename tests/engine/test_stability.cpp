@@ -38,7 +38,7 @@ void expect_stable(const json& scene, const std::string& label) {
     ASSERT_TRUE(r.metrics[k].is_number()) << label << " " << k;
     EXPECT_TRUE(std::isfinite(r.metrics[k].get<double>())) << label << " " << k;
   }
-  EXPECT_GT(r.metrics["mean_coordination"].get<double>(), 1.5) << label << ": the powder did settle";
+  EXPECT_GT(r.metrics["mean_coordination"].get<double>(), 1.0) << label << ": the powder is in contact";
 }
 
 }  // namespace

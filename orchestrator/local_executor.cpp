@@ -1,0 +1,293 @@
+#include "orchestrator/local_executor.hpp"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include "engine/cli.hpp"
+
+namespace ss::campaign {
+
+namespace {
+
+double now_s() {
+  using namespace std::chrono;
+  return duration<double>(steady_clock::now().time_since_epoch()).count();
+}
+
+bool is_hex_hash(const std::string& s) {
+  return !s.empty() && s.size() <= 128 && std::all_of(s.begin(), s.end(), [](char c) {
+    return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+  });
+}
+
+std::string file_tail(const std::string& path, std::size_t max_bytes) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return {};
+  std::stringstream ss;
+  ss << f.rdbuf();
+  std::string text = ss.str();
+  if (text.size() > max_bytes) text = "..." + text.substr(text.size() - max_bytes);
+  while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
+  return text;
+}
+
+}  // namespace
+
+LocalExecutor::LocalExecutor(LocalExecutorOptions options) : options_(std::move(options)) {
+  if (options_.workers == 0) options_.workers = std::max(1u, std::thread::hardware_concurrency());
+  if (options_.worker_binary.empty() || ::access(options_.worker_binary.c_str(), X_OK) != 0)
+    throw std::runtime_error("worker binary '" + options_.worker_binary + "' is not executable");
+  if (options_.threads_per_worker < 1 || options_.threads_per_worker > 256)
+    throw std::runtime_error("threads_per_worker must be in [1, 256]");
+  make_dirs(options_.work_dir);
+}
+
+LocalExecutor::~LocalExecutor() {
+  const double now = now_s();
+  for (auto& p : procs_) stop(p, now);
+  const double give_up = now + options_.kill_grace_s + 1;
+  while (!procs_.empty()) {
+    for (auto it = procs_.begin(); it != procs_.end();) {
+      int status = 0;
+      const pid_t r = ::waitpid(it->pid, &status, WNOHANG);
+      if (r == it->pid || (r < 0 && errno == ECHILD)) {
+        if (it->out_fd >= 0) ::close(it->out_fd);
+        it = procs_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    enforce_deadlines(now_s());
+    if (now_s() > give_up) break;  // SIGKILLed children are reaped by init after we exit
+    if (!procs_.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  for (auto& p : procs_)
+    if (p.out_fd >= 0) ::close(p.out_fd);
+}
+
+JobHandle LocalExecutor::submit(const Job& job) {
+  // The hash names directories: only validated hex may reach a path or argv.
+  if (!is_hex_hash(job.run_hash))
+    throw std::runtime_error("run hash '" + job.run_hash + "' is not lowercase hex");
+  const std::string job_dir = options_.work_dir + "/" + job.run_hash;
+  const std::string out_dir = job_dir + "/attempt-" + std::to_string(job.attempt);
+  make_dirs(out_dir);
+  const std::string job_file = job_dir + "/job.json";
+  write_file_atomic(job_file, job.scene_json);
+  std::remove((out_dir + "/result.json").c_str());  // never read a previous run's result
+
+  const int err_fd =
+      ::open((out_dir + "/stderr.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (err_fd < 0)
+    throw std::runtime_error("cannot open stderr.log: " + std::string(std::strerror(errno)));
+  int fds[2];
+  // CLOEXEC: no other worker inherits this pipe, so EOF comes when this worker exits.
+  if (::pipe2(fds, O_CLOEXEC) != 0) {
+    ::close(err_fd);
+    throw std::runtime_error("pipe2: " + std::string(std::strerror(errno)));
+  }
+  std::vector<std::string> args = {options_.worker_binary,
+                                   "worker",
+                                   "--job",
+                                   job_file,
+                                   "--out",
+                                   out_dir,
+                                   "--threads",
+                                   std::to_string(options_.threads_per_worker)};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t parent = ::getpid();
+
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    ::close(err_fd);
+    throw std::runtime_error("fork: " + std::string(std::strerror(errno)));
+  }
+  if (pid == 0) {
+    // Child: async-signal-safe calls only (the parent may have threads).
+    ::dup2(fds[1], STDOUT_FILENO);
+    ::dup2(err_fd, STDERR_FILENO);
+    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (::getppid() != parent) ::_exit(127);  // the orchestrator died before prctl
+    sigset_t none;
+    sigemptyset(&none);
+    ::sigprocmask(SIG_SETMASK, &none, nullptr);
+    ::signal(SIGPIPE, SIG_DFL);
+    ::signal(SIGTERM, SIG_DFL);
+    ::signal(SIGINT, SIG_DFL);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  ::close(fds[1]);
+  ::close(err_fd);
+  ::fcntl(fds[0], F_SETFL, ::fcntl(fds[0], F_GETFL) | O_NONBLOCK);
+
+  Proc p;
+  p.job = job;
+  p.pid = pid;
+  p.out_fd = fds[0];
+  p.out_dir = out_dir;
+  p.started = now_s();
+  p.deadline = p.started + job.timeout_s;
+  procs_.push_back(std::move(p));
+  return JobHandle{pid};
+}
+
+void LocalExecutor::handle_line(Proc& p, const std::string& line) {
+  const auto j = nlohmann::json::parse(line, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return;  // not ours to judge: the result file is
+  const std::string event = j.value("event", "");
+  if (event == "progress") {
+    p.progress.phase = j.value("phase", "");
+    p.progress.fraction = j.value("fraction", 0.0);
+    p.progress.eta_s = j.value("eta_s", -1.0);
+    p.has_progress = true;
+  } else if (event == "error") {
+    p.error = j.value("message", "invalid job");
+  }
+}
+
+void LocalExecutor::read_output(Proc& p) {
+  char buf[4096];
+  while (p.out_fd >= 0) {
+    const ssize_t n = ::read(p.out_fd, buf, sizeof buf);
+    if (n > 0) {
+      p.line_buffer.append(buf, static_cast<std::size_t>(n));
+      std::size_t nl;
+      while ((nl = p.line_buffer.find('\n')) != std::string::npos) {
+        handle_line(p, p.line_buffer.substr(0, nl));
+        p.line_buffer.erase(0, nl + 1);
+      }
+      if (p.line_buffer.size() > (1 << 20)) p.line_buffer.clear();  // a runaway line
+    } else if (n == 0) {
+      ::close(p.out_fd);
+      p.out_fd = -1;
+    } else {
+      if (errno == EINTR) continue;
+      if (errno != EAGAIN && errno != EWOULDBLOCK) {
+        ::close(p.out_fd);
+        p.out_fd = -1;
+      }
+      return;
+    }
+  }
+}
+
+void LocalExecutor::stop(Proc& p, double now) {
+  if (p.term_sent >= 0) return;
+  ::kill(p.pid, SIGTERM);
+  p.term_sent = now;
+}
+
+void LocalExecutor::enforce_deadlines(double now) {
+  for (auto& p : procs_) {
+    if (p.term_sent < 0 && now > p.deadline) {
+      p.timed_out = true;
+      stop(p, now);
+    }
+    if (p.term_sent >= 0 && !p.killed && now > p.term_sent + options_.kill_grace_s) {
+      ::kill(p.pid, SIGKILL);
+      p.killed = true;
+    }
+  }
+}
+
+std::vector<FinishedJob> LocalExecutor::poll(double wait_s) {
+  std::vector<FinishedJob> finished;
+  const double until = now_s() + std::max(0.0, wait_s);
+  while (!procs_.empty()) {
+    std::vector<pollfd> fds;
+    bool awaiting_reap = false;
+    for (auto& p : procs_) {
+      if (p.out_fd >= 0) {
+        fds.push_back({p.out_fd, POLLIN, 0});
+      } else {
+        awaiting_reap = true;  // EOF seen: the exit status is due any moment
+      }
+    }
+    const double now = now_s();
+    double wait = std::max(0.0, until - now);
+    for (const auto& p : procs_) {
+      const double next = p.term_sent >= 0 ? p.term_sent + options_.kill_grace_s : p.deadline;
+      wait = std::min(wait, std::max(0.0, next - now));
+    }
+    if (awaiting_reap) wait = std::min(wait, 0.005);
+    const int ms = static_cast<int>(std::ceil(wait * 1000));
+    if (fds.empty()) {
+      if (ms > 0) std::this_thread::sleep_for(std::chrono::milliseconds(ms));
+    } else if (::poll(fds.data(), fds.size(), ms) < 0 && errno != EINTR) {
+      throw std::runtime_error("poll: " + std::string(std::strerror(errno)));
+    }
+    for (auto& p : procs_) read_output(p);
+
+    for (auto it = procs_.begin(); it != procs_.end();) {
+      int status = 0;
+      const pid_t r = ::waitpid(it->pid, &status, WNOHANG);
+      if (r != it->pid) {
+        ++it;
+        continue;
+      }
+      if (it->out_fd >= 0) {  // the last lines, written just before exit
+        read_output(*it);
+        if (it->out_fd >= 0) ::close(it->out_fd);
+      }
+      FinishedJob f;
+      f.handle = JobHandle{it->pid};
+      f.run_hash = it->job.run_hash;
+      f.attempt = it->job.attempt;
+      if (WIFEXITED(status)) {
+        f.end = FinishedJob::End::exited;
+        f.exit_code = WEXITSTATUS(status);
+      } else {
+        f.end = FinishedJob::End::signalled;
+        f.signal = WIFSIGNALED(status) ? WTERMSIG(status) : 0;
+      }
+      f.timed_out = it->timed_out;
+      f.cancelled = it->cancelled;
+      f.result_path = it->out_dir + "/result.json";
+      f.error = it->error;
+      if (f.error.empty() && !(f.end == FinishedJob::End::exited && f.exit_code == 0))
+        f.error = file_tail(it->out_dir + "/stderr.log", 600);
+      f.wall_s = now_s() - it->started;
+      finished.push_back(std::move(f));
+      it = procs_.erase(it);
+    }
+    enforce_deadlines(now_s());
+    if (!finished.empty() || now_s() >= until) break;
+  }
+  return finished;
+}
+
+void LocalExecutor::cancel(const JobHandle& handle) {
+  for (auto& p : procs_) {
+    if (p.pid == handle.id) {
+      p.cancelled = true;
+      stop(p, now_s());
+    }
+  }
+}
+
+std::optional<JobProgress> LocalExecutor::progress(const JobHandle& handle) const {
+  for (const auto& p : procs_)
+    if (p.pid == handle.id && p.has_progress) return p.progress;
+  return std::nullopt;
+}
+
+}  // namespace ss::campaign

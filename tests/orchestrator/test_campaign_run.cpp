@@ -1,0 +1,485 @@
+// Campaigns end to end: the scheduler drives real `spreadsense worker` processes (SS_BINARY)
+// through the local executor, on function scenes (instant runs, closed-form answers) and on a
+// short DEM scene where a run must last long enough to be killed.
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <numbers>
+#include <set>
+#include <thread>
+
+#include "orchestrator/campaign_plan.hpp"
+#include "orchestrator/local_executor.hpp"
+#include "orchestrator/report.hpp"
+#include "orchestrator/scheduler.hpp"
+#include "orchestrator/test_functions.hpp"
+
+using namespace ss;
+using namespace ss::campaign;
+using namespace std::chrono_literals;
+
+namespace {
+
+struct TempDir {
+  std::string path;
+  TempDir() {
+    char tmpl[] = "/tmp/ss-campaign-XXXXXX";
+    path = ::mkdtemp(tmpl);
+  }
+  ~TempDir() { std::filesystem::remove_all(path); }
+};
+
+std::int64_t create(db::Store& store, const CampaignPlan& plan) {
+  return store.create_campaign(plan.spec.name, plan.spec.source.dump(), plan.point_runs());
+}
+
+db::CampaignStatus run_local(db::Store& store, std::int64_t id, const CampaignPlan& plan,
+                             const std::string& work_dir, std::size_t workers = 2) {
+  LocalExecutor executor({SS_BINARY, work_dir, workers, 1, 2.0});
+  SchedulerOptions options;
+  options.max_attempts = plan.spec.limits.max_attempts;
+  options.run_timeout_s = plan.spec.limits.run_timeout_s;
+  options.store_check_s = 0.1;
+  Scheduler scheduler(store, executor, options);
+  return scheduler.run(id);
+}
+
+std::map<std::string, int> events_per_run(db::Store& store, std::int64_t id,
+                                          const std::string& kind) {
+  std::map<std::string, int> out;
+  for (const auto& e : store.list_events(id, 0, 1000000))
+    if (e.kind == kind && e.run_hash) ++out[*e.run_hash];
+  return out;
+}
+
+json read_json_file(const std::string& path) {
+  std::ifstream f(path);
+  return json::parse(f);
+}
+
+void write_file(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+
+// The spreadsense binary as a child process, stdout captured, stderr to a file.
+struct Cli {
+  int code = -1;
+  std::string out;
+};
+
+pid_t spawn(const std::vector<std::string>& args, int out_fd, const std::string& err_path) {
+  std::vector<std::string> argv_s = {SS_BINARY};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int err = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(out_fd, STDOUT_FILENO);
+    ::dup2(err, STDERR_FILENO);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+Cli run_cli(const std::vector<std::string>& args, const std::string& err_path = "/dev/null") {
+  int fds[2];
+  EXPECT_EQ(::pipe(fds), 0);
+  const pid_t pid = spawn(args, fds[1], err_path);
+  ::close(fds[1]);
+  Cli r;
+  char buf[4096];
+  ssize_t n;
+  while ((n = ::read(fds[0], buf, sizeof buf)) > 0) r.out.append(buf, static_cast<std::size_t>(n));
+  ::close(fds[0]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return r;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+json function_campaign(const std::string& name, const json& factors, const json& design) {
+  return {{"name", name},
+          {"base", {{"preset", "function"}}},
+          {"factors", factors},
+          {"design", design},
+          {"limits", {{"max_runs", 5000}, {"run_timeout_s", 60}}}};
+}
+
+// pull_off at its preset takes about 2 s: long enough to kill, short enough for a unit test.
+json pull_off_campaign(const std::string& name, const json& levels) {
+  return {{"name", name},
+          {"base", {{"preset", "pull_off"}}},
+          {"factors", {{{"param", "restitution"}, {"contact", "po/po"}, {"levels", levels}}}},
+          {"design", {{"type", "oat"}}}};
+}
+
+}  // namespace
+
+TEST(CampaignRun, IshigamiSobolIndicesMatchClosedForm) {
+  TempDir dir;
+  db::Store store(dir.path + "/c.db");
+  // The experiment file's design at N = 128: each run costs a few SQLite commits (fsync'd), which
+  // here dominate the worker's start-up; 640 runs keep the test near ten seconds.
+  json spec =
+      read_json_file(std::string(SS_SOURCE_DIR) + "/experiments/campaigns/ishigami-sobol.json");
+  spec["design"]["n"] = 128;
+  const auto plan = load_campaign(spec);
+  ASSERT_EQ(plan.runs.size(), 128u * 5u);
+  const auto id = create(store, plan);
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(run_local(store, id, plan, dir.path + "/c.db.work"), db::CampaignStatus::done);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::cerr << "[   info   ] " << plan.runs.size() << " ishigami runs through workers in " << secs
+            << " s\n";
+  const auto p = store.campaign_progress(id);
+  EXPECT_EQ(p.done, p.total);
+  for (const auto& link : store.campaign_runs(id)) EXPECT_EQ(link.attempts, 1);
+
+  const json report = campaign_report(store, id);
+  ASSERT_TRUE(report.contains("sobol")) << report.dump();
+  EXPECT_FALSE(report.contains("oat"));
+  const auto exact = sa::ishigami_indices();
+  for (int i = 0; i < 3; ++i) {
+    const json& f = report["sobol"]["y"]["x" + std::to_string(i + 1)];
+    // Within 1.5 x the reported 95 % bootstrap half-width of the closed form, as in
+    // test_sensitivity.cpp: six indices checked at once leave room for a 1-in-20 miss.
+    EXPECT_NEAR(f["S1"].get<double>(), exact.S1[i], 1.5 * f["S1_conf"].get<double>())
+        << "S1 x" << i + 1;
+    EXPECT_NEAR(f["ST"].get<double>(), exact.ST[i], 1.5 * f["ST_conf"].get<double>())
+        << "ST x" << i + 1;
+    EXPECT_GT(f["S1_conf"].get<double>(), 0.0);
+    EXPECT_LT(f["ST_conf"].get<double>(), 0.35);  // at N = 128 the CIs are about 0.1 to 0.3
+  }
+}
+
+TEST(CampaignRun, MorrisOnLinearFunctionHasZeroSigma) {
+  TempDir dir;
+  db::Store store(dir.path + "/c.db");
+  json spec = function_campaign("linear-morris",
+                                {{{"param", "x1"}, {"bounds", {0, 1}}},
+                                 {{"param", "x2"}, {"bounds", {0, 2}}},
+                                 {{"param", "x3"}, {"bounds", {-1, 1}}}},
+                                {{"type", "morris"}, {"r", 8}, {"levels", 4}, {"seed", 3}});
+  spec["base"]["overrides"] = {
+      {"name", "linear"}, {"coefficients", {1.0, -2.0, 3.0}}, {"a", nullptr}, {"b", nullptr}};
+  spec["metrics"] = {"y"};
+  const auto plan = load_campaign(spec);
+  const auto id = create(store, plan);
+  ASSERT_EQ(run_local(store, id, plan, dir.path + "/work"), db::CampaignStatus::done);
+  const json m = campaign_report(store, id)["morris"]["y"];
+  // EE_i = c_i (hi_i - lo_i) on every trajectory (the analyser's per-range convention).
+  const std::map<std::string, double> ee = {{"x1", 1.0}, {"x2", -4.0}, {"x3", 6.0}};
+  for (const auto& [name, e] : ee) {
+    EXPECT_NEAR(m[name]["mu"].get<double>(), e, 1e-9) << name;
+    EXPECT_NEAR(m[name]["mu_star"].get<double>(), std::fabs(e), 1e-9) << name;
+    EXPECT_NEAR(m[name]["sigma"].get<double>(), 0.0, 1e-9) << name;
+  }
+}
+
+TEST(CampaignRun, OatEffectsAndNoiseFlagThenDedupe) {
+  TempDir dir;
+  db::Store store(dir.path + "/c.db");
+  // y = 5 x1 + 0 x2 + noise; replicates of the reference measure the noise.
+  json spec = function_campaign(
+      "linear-oat",
+      {{{"param", "x1"}, {"levels", {-1, 1}}}, {{"param", "x2"}, {"levels", {-1, 1}}}},
+      {{"type", "oat"}});
+  // null removes the Ishigami constants a, b (JSON merge patch) that `linear` does not take.
+  spec["base"]["overrides"] = {
+      {"name", "linear"}, {"coefficients", {5.0, 0.0}}, {"x1", 0.0},    {"x2", 0.0},
+      {"x3", nullptr},    {"noise_std", 0.0},           {"a", nullptr}, {"b", nullptr}};
+  spec["replicates"] = {{"same_initial_state", 2}, {"new_generation", 3}};
+  const auto plan = load_campaign(spec);
+  ASSERT_EQ(plan.runs.size(), 5u + 1u + 3u);
+  const auto id = create(store, plan);
+  ASSERT_EQ(run_local(store, id, plan, dir.path + "/work"), db::CampaignStatus::done);
+  const json oat = campaign_report(store, id)["oat"]["y"];
+  // Without noise every replicate agrees: noise 0, the x1 effect is 5 * 2, x2 has none.
+  EXPECT_NEAR(oat["x1"]["effect"].get<double>(), 10.0, 1e-12);
+  EXPECT_EQ(oat["x1"]["levels"], json({-1.0, 0.0, 1.0}));
+  EXPECT_EQ(oat["x1"]["n"], json({1, 5, 1}));  // the reference holds its 4 replicates too
+  EXPECT_EQ(oat["x1"]["within_noise"], false);
+  EXPECT_EQ(oat["x2"]["effect"].get<double>(), 0.0);
+  EXPECT_EQ(oat["x2"]["within_noise"], true);
+  EXPECT_EQ(oat["x2"]["noise_std"].get<double>(), 0.0);
+
+  // A second campaign sharing all but one run computes only that one.
+  json wider = spec;
+  wider["name"] = "linear-oat-wider";
+  wider["factors"][0]["levels"] = {-1, 1, 2};
+  const auto plan2 = load_campaign(wider);
+  std::set<std::string> old_hashes;
+  for (const auto& r : plan.runs) old_hashes.insert(r.hash);
+  std::size_t new_runs = 0;
+  for (const auto& r : plan2.runs) new_runs += old_hashes.count(r.hash) ? 0 : 1;
+  ASSERT_EQ(new_runs, 1u);
+  const auto id2 = create(store, plan2);
+  ASSERT_EQ(run_local(store, id2, plan2, dir.path + "/work"), db::CampaignStatus::done);
+  const auto started = events_per_run(store, id2, "run_started");
+  ASSERT_EQ(started.size(), 1u);
+  EXPECT_EQ(old_hashes.count(started.begin()->first), 0u);
+  for (const auto& link : store.campaign_runs(id2)) EXPECT_EQ(link.attempts, 1) << link.run_hash;
+  EXPECT_NEAR(campaign_report(store, id2)["oat"]["y"]["x1"]["effect"].get<double>(), 15.0, 1e-12);
+}
+
+TEST(CampaignRun, NoisyReplicatesGiveANoiseEstimate) {
+  TempDir dir;
+  db::Store store(dir.path + "/c.db");
+  json spec =
+      function_campaign("noisy-oat", {{{"param", "x1"}, {"levels", {-1, 1}}}}, {{"type", "oat"}});
+  spec["base"]["overrides"] = {{"name", "linear"}, {"coefficients", {5.0}}, {"x1", 0.0},
+                               {"x2", nullptr},    {"x3", nullptr},         {"noise_std", 0.5},
+                               {"a", nullptr},     {"b", nullptr}};
+  spec["replicates"] = {{"new_generation", 5}};
+  const auto plan = load_campaign(spec);
+  const auto id = create(store, plan);
+  ASSERT_EQ(run_local(store, id, plan, dir.path + "/work"), db::CampaignStatus::done);
+  const json x1 = campaign_report(store, id)["oat"]["y"]["x1"];
+  // Six draws of N(0, 0.5): their std is 0.5 within a factor 2 with probability > 99 %.
+  EXPECT_GT(x1["noise_std"].get<double>(), 0.25);
+  EXPECT_LT(x1["noise_std"].get<double>(), 1.0);
+  EXPECT_EQ(x1["within_noise"], false);  // an effect of about 10 is far above the noise
+}
+
+TEST(CampaignRun, KilledWorkerIsRetriedAndTheCampaignCompletes) {
+  TempDir dir;
+  const std::string db_path = dir.path + "/c.db";
+  db::Store store(db_path);
+  const auto plan = load_campaign(pull_off_campaign("kill-worker", {0.6}));
+  ASSERT_EQ(plan.runs.size(), 1u);
+  const auto id = create(store, plan);
+  const std::string hash = plan.runs[0].hash;
+  db::CampaignStatus status = db::CampaignStatus::queued;
+  std::thread orchestrator([&] {
+    db::Store own(db_path);  // one connection per thread
+    status = run_local(own, id, plan, dir.path + "/work");
+  });
+  // Wait for the worker to be recorded, let it get going, then kill it.
+  std::optional<std::int64_t> pid;
+  for (int i = 0; i < 500 && !pid; ++i) {
+    std::this_thread::sleep_for(10ms);
+    const auto r = store.get_run(hash);
+    if (r && r->run.status == db::RunStatus::running && r->run.worker_pid &&
+        *r->run.worker_pid != ::getpid())
+      pid = r->run.worker_pid;
+  }
+  ASSERT_TRUE(pid);
+  std::this_thread::sleep_for(300ms);
+  ASSERT_EQ(::kill(static_cast<pid_t>(*pid), SIGKILL), 0);
+  orchestrator.join();
+  EXPECT_EQ(status, db::CampaignStatus::done);
+  const auto run = store.get_run(hash);
+  EXPECT_EQ(run->run.status, db::RunStatus::done);
+  EXPECT_EQ(run->run.attempts, 2);
+  EXPECT_FALSE(run->metrics.empty());
+  bool retry_logged = false;
+  for (const auto& e : store.list_events(id))
+    retry_logged |= e.kind == "run_retry" && e.message.find("signal 9") != std::string::npos;
+  EXPECT_TRUE(retry_logged);
+}
+
+TEST(CampaignRun, TimeoutsAreRetriedThenTheRunFails) {
+  TempDir dir;
+  db::Store store(dir.path + "/c.db");
+  json spec = pull_off_campaign("timeout", {0.6});
+  spec["limits"] = {{"run_timeout_s", 0.3}, {"max_attempts", 2}};
+  const auto plan = load_campaign(spec);
+  const auto id = create(store, plan);
+  EXPECT_EQ(run_local(store, id, plan, dir.path + "/work"), db::CampaignStatus::failed);
+  const auto run = store.get_run(plan.runs[0].hash);
+  EXPECT_EQ(run->run.status, db::RunStatus::failed);
+  EXPECT_EQ(run->run.attempts, 2);
+  EXPECT_NE(run->run.reason.find("timed out"), std::string::npos) << run->run.reason;
+  EXPECT_EQ(campaign_state(store, id).to_json()["status"], "failed");
+}
+
+TEST(CampaignRun, CancellingACampaignStopsItsWorkers) {
+  TempDir dir;
+  const std::string db_path = dir.path + "/c.db";
+  db::Store store(db_path);
+  const auto plan = load_campaign(pull_off_campaign("cancel", {0.2, 0.4, 0.8, 1.0}));
+  const auto id = create(store, plan);
+  db::CampaignStatus status = db::CampaignStatus::queued;
+  std::thread orchestrator([&] {
+    db::Store own(db_path);
+    status = run_local(own, id, plan, dir.path + "/work");
+  });
+  for (int i = 0; i < 500 && store.campaign_progress(id).running < 2; ++i)
+    std::this_thread::sleep_for(10ms);
+  EXPECT_EQ(store.cancel_campaign(id), 3);  // 5 runs: 2 running, 3 queued
+  orchestrator.join();
+  EXPECT_EQ(status, db::CampaignStatus::cancelled);
+  const auto p = store.campaign_progress(id);
+  EXPECT_EQ(p.cancelled, p.total);
+  // The two launched workers were stopped by SIGTERM, not left to finish: each wrote a
+  // cancelled result (the worker's own account, independent of the scheduler's bookkeeping).
+  int stopped = 0;
+  for (const auto& link : store.campaign_runs(id)) {
+    if (link.attempts == 0) continue;
+    const json r = read_json_file(dir.path + "/work/" + link.run_hash + "/attempt-1/result.json");
+    EXPECT_EQ(r["status"], "cancelled") << link.run_hash;
+    ++stopped;
+  }
+  EXPECT_EQ(stopped, 2);
+}
+
+TEST(CampaignRun, CancellingOneRunStopsOnlyItsWorker) {
+  TempDir dir;
+  const std::string db_path = dir.path + "/c.db";
+  db::Store store(db_path);
+  const auto plan = load_campaign(pull_off_campaign("cancel-one", {0.6}));
+  const auto id = create(store, plan);
+  const std::string hash = plan.runs[0].hash;
+  db::CampaignStatus status = db::CampaignStatus::queued;
+  std::thread orchestrator([&] {
+    db::Store own(db_path);
+    status = run_local(own, id, plan, dir.path + "/work");
+  });
+  for (int i = 0; i < 500 && store.campaign_progress(id).running < 1; ++i)
+    std::this_thread::sleep_for(10ms);
+  EXPECT_TRUE(store.cancel_run(hash, "not needed"));
+  orchestrator.join();
+  EXPECT_EQ(status, db::CampaignStatus::done);  // every run ended; none failed
+  EXPECT_EQ(store.get_run(hash)->run.status, db::RunStatus::cancelled);
+  EXPECT_FALSE(store.cancel_run(hash, "again")) << "an ended run cannot be cancelled";
+}
+
+TEST(CampaignCli, KilledOrchestratorResumesWithEveryRunComputedOnce) {
+  TempDir dir;
+  const std::string db_path = dir.path + "/c.db", spec_path = dir.path + "/ishigami.json";
+  json spec = function_campaign("resume",
+                                {{{"param", "x1"}, {"bounds", {-3, 3}}},
+                                 {{"param", "x2"}, {"bounds", {-3, 3}}},
+                                 {{"param", "x3"}, {"bounds", {-3, 3}}}},
+                                {{"type", "sobol"}, {"n", 64}, {"seed", 5}});
+  write_file(spec_path, spec.dump());
+  const int devnull = ::open("/dev/null", O_WRONLY);
+  const pid_t first = spawn({"campaign", "run", spec_path, "--db", db_path, "--workers", "2"},
+                            devnull, dir.path + "/first.err");
+  // Kill it once a good part, but not all, of the 320 runs are done.
+  std::set<std::string> done_before;
+  {
+    std::optional<db::Store> store;
+    for (int i = 0; i < 3000; ++i) {
+      std::this_thread::sleep_for(5ms);
+      if (!store && std::filesystem::exists(db_path)) store.emplace(db_path);
+      if (!store || store->list_campaigns().empty()) continue;
+      if (store->campaign_progress(1).done >= 80) break;
+    }
+    ASSERT_EQ(::kill(first, SIGKILL), 0);
+    ::waitpid(first, nullptr, 0);
+    ASSERT_TRUE(store);
+    const auto p = store->campaign_progress(1);
+    ASSERT_LT(p.done, p.total) << "the campaign ended before the kill; kill earlier";
+    for (const auto& link : store->campaign_runs(1))
+      if (link.status == db::RunStatus::done) done_before.insert(link.run_hash);
+  }
+  const Cli second =
+      run_cli({"campaign", "run", spec_path, "--db", db_path, "--json"}, dir.path + "/second.err");
+  ASSERT_EQ(second.code, 0) << slurp(dir.path + "/second.err");
+  const json state = json::parse(second.out);
+  EXPECT_EQ(state["id"], 1) << "the same campaign was resumed";
+  EXPECT_EQ(state["status"], "done");
+  EXPECT_EQ(state["done"], 320);
+  EXPECT_EQ(state["total"], 320);
+
+  db::Store store(db_path);
+  EXPECT_EQ(store.list_campaigns().size(), 1u);
+  EXPECT_EQ(store.integrity_check(), "ok");
+  int relaunched = 0;
+  for (const auto& link : store.campaign_runs(1)) {
+    EXPECT_EQ(link.status, db::RunStatus::done);
+    if (done_before.count(link.run_hash)) {
+      EXPECT_EQ(link.attempts, 1) << "a finished run ran again";
+    }
+    EXPECT_LE(link.attempts, 2);
+    relaunched += link.attempts - 1;
+  }
+  // Only the runs in flight when the orchestrator died (at most one per worker) ran again.
+  EXPECT_LE(relaunched, 2);
+  for (const auto& [hash, n] : events_per_run(store, 1, "run_started")) EXPECT_LE(n, 2) << hash;
+  // The status and report commands read the same store.
+  const Cli status = run_cli({"campaign", "status", "--db", db_path, "1", "--json"});
+  ASSERT_EQ(status.code, 0);
+  const json sj = json::parse(status.out);
+  for (const char* key : {"id", "status", "total", "done", "failed", "running", "queued"})
+    EXPECT_TRUE(sj.contains(key)) << key;
+  const Cli report = run_cli({"campaign", "report", "--db", db_path, "1", "--json"});
+  ASSERT_EQ(report.code, 0);
+  const json rj = json::parse(report.out);
+  EXPECT_TRUE(rj["sobol"]["y"].contains("x3"));
+  const Cli table = run_cli({"campaign", "report", "--db", db_path, "1"});
+  EXPECT_NE(table.out.find("sobol: y"), std::string::npos) << table.out;
+  ::close(devnull);
+}
+
+TEST(CampaignCli, InvalidCampaignFileIsRefusedAndNothingStored) {
+  TempDir dir;
+  const std::string db_path = dir.path + "/c.db", bad = dir.path + "/bad.json";
+  json spec = pull_off_campaign("bad", {0.3, 1.5});
+  write_file(bad, spec.dump());
+  const Cli r = run_cli({"campaign", "run", bad, "--db", db_path}, dir.path + "/err");
+  EXPECT_EQ(r.code, 2);
+  const std::string err = slurp(dir.path + "/err");
+  EXPECT_NE(err.find("factors[0].levels[1]"), std::string::npos) << err;
+  EXPECT_FALSE(std::filesystem::exists(db_path)) << "a refused file must not create the database";
+
+  write_file(bad, "{\"name\": ");
+  EXPECT_EQ(run_cli({"campaign", "run", bad, "--db", db_path}).code, 2);
+  // With a database present, still nothing stored.
+  { db::Store store(db_path); }
+  write_file(bad, spec.dump());
+  EXPECT_EQ(run_cli({"campaign", "run", bad, "--db", db_path}).code, 2);
+  db::Store store(db_path);
+  EXPECT_TRUE(store.list_campaigns().empty());
+  EXPECT_EQ(run_cli({"campaign", "status", "--db", db_path, "--json"}).out, "[]\n");
+  EXPECT_EQ(run_cli({"campaign", "report", "--db", db_path, "7"}).code, 2);
+  EXPECT_EQ(run_cli({"campaign", "frobnicate", "--db", db_path}).code, 2);
+}
+
+TEST(CampaignStore, WorkerPidRunTimesAndRunCancel) {
+  TempDir dir;
+  db::Store store(dir.path + "/c.db");
+  const auto plan = load_campaign(
+      function_campaign("store", {{{"param", "x1"}, {"levels", {1, 2}}}}, {{"type", "oat"}}));
+  const auto id = create(store, plan);
+  EXPECT_EQ(store.campaign_run_times(id).runs, 0);
+  const auto run = store.claim_next_run(id, 1);
+  ASSERT_TRUE(run);
+  EXPECT_TRUE(store.set_run_worker(run->hash, 4242, id));
+  EXPECT_EQ(store.get_run(run->hash)->run.worker_pid, 4242);
+  const auto events = store.list_events(id);
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_EQ(events[0].kind, "run_started");
+  EXPECT_EQ(events[0].message, "attempt 1, worker 4242");
+  db::RunResult result;
+  result.wall_time_s = 2.0;
+  store.record_result(run->hash, result);
+  EXPECT_FALSE(store.set_run_worker(run->hash, 1)) << "only a running run takes a worker";
+  const auto second = store.claim_next_run(id, 1);
+  result.wall_time_s = 4.0;
+  store.record_result(second->hash, result);
+  EXPECT_EQ(store.campaign_run_times(id).runs, 2);
+  EXPECT_DOUBLE_EQ(store.campaign_run_times(id).mean_wall_time_s, 3.0);
+  const auto third = store.claim_next_run(id, 1);
+  EXPECT_TRUE(store.cancel_run(third->hash, "by hand"));
+  EXPECT_EQ(store.get_run(third->hash)->run.status, db::RunStatus::cancelled);
+  EXPECT_TRUE(store.campaign_progress(id).finished());
+}
