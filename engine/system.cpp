@@ -18,6 +18,16 @@ namespace {
 inline double min_image(double d, double L, double half) {
   return d > half ? d - L : (d < -half ? d + L : d);
 }
+// Runs `body` on a team of nt threads; with one thread, directly (see forces()).
+template <class F>
+void run_team(int nt, F&& body) {
+  if (nt > 1) {
+#pragma omp parallel num_threads(nt)
+    body();
+  } else {
+    body();
+  }
+}
 }  // namespace
 
 const char* run_status_name(RunStatus s) {
@@ -178,7 +188,7 @@ inline double box_contact(const Vec3& lo, const Vec3& hi, const Vec3& p, Vec3& n
 
 void System::build_lists() {
   const size_t n = p_.size();
-  const int nt = cfg_.threads;
+  const int nt = threads_for(n);
   const double skin = cfg_.skin;
   double rmax = 0;
   for (double r : p_.r) rmax = std::max(rmax, r);
@@ -247,8 +257,7 @@ void System::build_lists() {
   // in order, so the list (and every sum over it) is the same for a given thread count.
   std::vector<int64_t> counts(n, 0);
   std::vector<std::vector<int32_t>> blocks(static_cast<size_t>(nt));
-#pragma omp parallel num_threads(nt)
-  {
+  run_team(nt, [&]() {
     const int t = omp_get_thread_num();
     const size_t b = n * static_cast<size_t>(t) / static_cast<size_t>(nt);
     const size_t e = n * static_cast<size_t>(t + 1) / static_cast<size_t>(nt);
@@ -277,7 +286,7 @@ void System::build_lists() {
       counts[i] = static_cast<int64_t>(local.size());
       out.insert(out.end(), local.begin(), local.end());
     }
-  }
+  });
   std::vector<int64_t> off(n + 1, 0);
   for (size_t i = 0; i < n; ++i) off[i + 1] = off[i] + counts[i];
   std::vector<int32_t> idx;
@@ -287,7 +296,8 @@ void System::build_lists() {
   std::vector<double> hx(idx.size(), 0.0), hy(idx.size(), 0.0), hz(idx.size(), 0.0);
   const bool have_old = nb_offset_.size() == n + 1 && !nb_index_.empty();
   if (have_old) {
-#pragma omp parallel for schedule(static) num_threads(nt)
+    run_team(nt, [&]() {
+#pragma omp for schedule(static)
     for (size_t i = 0; i < n; ++i) {
       int64_t a = nb_offset_[i], ae = nb_offset_[i + 1];
       for (int64_t k = off[i]; k < off[i + 1]; ++k) {
@@ -299,6 +309,7 @@ void System::build_lists() {
         }
       }
     }
+    });
   }
   nb_offset_ = std::move(off);
   nb_index_ = std::move(idx);
@@ -412,8 +423,9 @@ void System::forces(bool kick) {
   tl_max_.assign(static_cast<size_t>(nt), 0.0);
   tl_count_.assign(static_cast<size_t>(nt), 0);
   tl_wall_count_.assign(static_cast<size_t>(nt), 0);
-#pragma omp parallel num_threads(nt)
-  {
+  // The body's loops are work-shared (orphaned `omp for`); with one thread it runs without
+  // entering a parallel region at all, which costs futex calls even for a team of one.
+  auto body = [&]() {
     const int t = omp_get_thread_num();
     ThreadBuffer& tb = tbuf_[static_cast<size_t>(t)];
     double* fx = t == 0 ? p_.fx.data() : tb.fx.data();
@@ -501,7 +513,8 @@ void System::forces(bool kick) {
         p_.wx[i] += h * p_.tx[i] * iI, p_.wy[i] += h * p_.ty[i] * iI, p_.wz[i] += h * p_.tz[i] * iI;
       }
     }
-  }
+  };
+  run_team(nt, body);
   double max_ov = 0;
   size_t pairs = 0, walls = 0;
   for (int q = 0; q < nt; ++q) {
@@ -585,7 +598,12 @@ void System::step() {
   const auto& dhi = cfg_.domain.hi;
   const double px = period_[0], py = period_[1], pz = period_[2];
   const double hx = half_period_[0], hy = half_period_[1], hz = half_period_[2];
-#pragma omp parallel for schedule(static) num_threads(nt) reduction(max : vmax2, disp2)
+  tl_max_.assign(static_cast<size_t>(nt), 0.0);
+  tl_disp_.assign(static_cast<size_t>(nt), 0.0);
+  run_team(nt, [&]() {
+    const int t = omp_get_thread_num();
+    double vmax2_t = 0, disp2_t = 0;
+#pragma omp for schedule(static)
   for (size_t i = 0; i < n; ++i) {
     const double im = p_.inv_m[i], iI = p_.inv_I[i];
     p_.vx[i] += h * p_.fx[i] * im, p_.vy[i] += h * p_.fy[i] * im, p_.vz[i] += h * p_.fz[i] * im;
@@ -595,11 +613,18 @@ void System::step() {
     if (pery) p_.y[i] += p_.y[i] < dlo[1] ? py : p_.y[i] >= dhi[1] ? -py : 0.0;
     if (perz) p_.z[i] += p_.z[i] < dlo[2] ? pz : p_.z[i] >= dhi[2] ? -pz : 0.0;
     const double v2 = p_.vx[i] * p_.vx[i] + p_.vy[i] * p_.vy[i] + p_.vz[i] * p_.vz[i];
-    vmax2 = std::max(vmax2, std::isfinite(v2) ? v2 : std::numeric_limits<double>::infinity());
+    vmax2_t = std::max(vmax2_t, std::isfinite(v2) ? v2 : std::numeric_limits<double>::infinity());
     const double dx = min_image(p_.x[i] - x0_[i], px, hx);
     const double dy = min_image(p_.y[i] - y0_[i], py, hy);
     const double dz = min_image(p_.z[i] - z0_[i], pz, hz);
-    disp2 = std::max(disp2, dx * dx + dy * dy + dz * dz);
+    disp2_t = std::max(disp2_t, dx * dx + dy * dy + dz * dz);
+  }
+    tl_max_[static_cast<size_t>(t)] = vmax2_t;
+    tl_disp_[static_cast<size_t>(t)] = disp2_t;
+  });
+  for (int q = 0; q < nt; ++q) {
+    vmax2 = std::max(vmax2, tl_max_[static_cast<size_t>(q)]);
+    disp2 = std::max(disp2, tl_disp_[static_cast<size_t>(q)]);
   }
   for (auto& w : walls_) {
     w.lo += w.velocity * dt;

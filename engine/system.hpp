@@ -160,7 +160,7 @@ class System {
 
   void (System::*force_kernel_)(bool) = nullptr;
   std::vector<void (System::*)(size_t, int)> wall_kernels_;
-  std::vector<double> tl_max_;  // per-thread partial results of the force region
+  std::vector<double> tl_max_, tl_disp_;  // per-thread partial results of parallel loops
   std::vector<size_t> tl_count_, tl_wall_count_;
   const char* kernel_name_ = "";
 
