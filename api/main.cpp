@@ -3,6 +3,7 @@
 #include <string>
 #include <vector>
 
+#include "api/cli_serve.hpp"
 #include "engine/cli.hpp"
 #include "orchestrator/cli_campaign.hpp"
 
@@ -17,6 +18,8 @@ void usage() {
                "                                   JSON-lines progress, SIGTERM cancels\n"
                "  campaign run|status|report|cancel --db PATH ...\n"
                "                                   sensitivity campaigns (campaign --help)\n"
+               "  serve [--db PATH] [--port 8080] [--bind 127.0.0.1] [--workers N] [--token T]\n"
+               "                                   REST API, dashboard and scheduler (serve --help)\n"
                "exit codes: 0 ok, 1 failure, 2 invalid input, 3 unstable, 4 cancelled\n";
 }
 }  // namespace
@@ -32,6 +35,7 @@ int main(int argc, char** argv) {
   if (cmd == "sim") return ss::cmd_sim(args);
   if (cmd == "worker") return ss::cmd_worker(args);
   if (cmd == "campaign") return ss::cmd_campaign(args);
+  if (cmd == "serve") return ss::cmd_serve(args);
   if (cmd == "--help" || cmd == "-h" || cmd == "help") {
     usage();
     return ss::kExitOk;

@@ -55,7 +55,7 @@ struct OwnedParticles {
 };
 
 ParticleView view_of(const ParticleStore& p) {
-  return {p.x.data(),  p.y.data(),  p.z.data(),  p.r.data(),  p.size(), p.vx.data(),
+  return {p.x.data(),  p.y.data(),  p.z.data(),  p.r.data(),  p.size(),   p.vx.data(),
           p.vy.data(), p.vz.data(), p.wx.data(), p.wy.data(), p.wz.data()};
 }
 
@@ -224,7 +224,8 @@ double SpreadingScene::estimated_dt() const {
 json SpreadingScene::estimate() const {
   const double dt = estimated_dt();
   const int64_t rest = std::llround(p_.rest_time / dt);
-  const double travel = p_.supply_length + 0.5 * p_.d_min + p_.spreading_length + p_.blade_thickness;
+  const double travel =
+      p_.supply_length + 0.5 * p_.d_min + p_.spreading_length + p_.blade_thickness;
   const int64_t spread = static_cast<int64_t>(std::ceil(travel / (p_.blade_speed * dt)));
   const int64_t settle = std::llround(p_.settle_time / dt);
   const int64_t total = rest + spread + settle;
@@ -271,7 +272,8 @@ Result SpreadingScene::run(const RunOptions& opts) {
   const double r_max = radii.front(), r_min = radii.back(), d_max = 2.0 * r_max;
   std::vector<double> diam(radii.size());
   for (size_t i = 0; i < radii.size(); ++i) diam[i] = 2.0 * radii[i];
-  const double D10 = volume_quantile_of_sample(diam, 0.1), D50 = volume_quantile_of_sample(diam, 0.5),
+  const double D10 = volume_quantile_of_sample(diam, 0.1),
+               D50 = volume_quantile_of_sample(diam, 0.5),
                D90 = volume_quantile_of_sample(diam, 0.9);
   const double d43_powder = analysis::d43_of_radii(radii);
   const size_t generated = radii.size();
@@ -314,7 +316,8 @@ Result SpreadingScene::run(const RunOptions& opts) {
   ProgressReporter prog(opts, generated);
   const int64_t rest_steps = std::llround(P.rest_time / dt);
   const double fall = c_.gravity > 0 ? std::sqrt(2.0 * (gen_top - H) / c_.gravity) : 0.0;
-  const int64_t release_steps = std::min<int64_t>(rest_steps, static_cast<int64_t>(std::ceil(fall / dt)));
+  const int64_t release_steps =
+      std::min<int64_t>(rest_steps, static_cast<int64_t>(std::ceil(fall / dt)));
   const int64_t settle_steps = std::llround(P.settle_time / dt);
   int64_t planned = estimate()["steps"]["total"].get<int64_t>();
   int64_t done = 0;
@@ -398,14 +401,15 @@ Result SpreadingScene::run(const RunOptions& opts) {
   std::vector<double> ra_targets, sl_targets;
   if (P.record_heap)
     for (int k = 0; k < P.heap_samples; ++k) {
-      const double f = P.heap_samples == 1 ? P.heap_from
-                                           : P.heap_from + (P.heap_to - P.heap_from) * k /
-                                                               (P.heap_samples - 1);
+      const double f = P.heap_samples == 1
+                           ? P.heap_from
+                           : P.heap_from + (P.heap_to - P.heap_from) * k / (P.heap_samples - 1);
       ra_targets.push_back(f * P.spreading_length);
     }
   if (P.record_segregation)
     for (int k = 0; k < P.small_large_samples; ++k)
-      sl_targets.push_back(x_start + (P.spreading_length - x_start) * (k + 0.5) / P.small_large_samples);
+      sl_targets.push_back(x_start +
+                           (P.spreading_length - x_start) * (k + 0.5) / P.small_large_samples);
   const double flow_target = P.flow_snapshot_fraction * P.spreading_length;
   bool flow_done = !P.record_flow;
   size_t next_ra = 0, next_sl = 0;
@@ -479,17 +483,20 @@ Result SpreadingScene::run(const RunOptions& opts) {
           if (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i] > vmin2) moving.add(p, i);
         const ParticleView v = moving.view();
         const auto h = analysis::measure_heap(v, geometry_at(front));
-        sl_samples.push_back(analysis::sample_small_large(v, h.heap_indices, r_small, r_large, front, H));
+        sl_samples.push_back(
+            analysis::sample_small_large(v, h.heap_indices, r_small, r_large, front, H));
       } else {
         const ParticleView v = view_of(sys.particles());
         const auto h = analysis::measure_heap(v, geometry_at(front));
-        sl_samples.push_back(analysis::sample_small_large(v, h.heap_indices, r_small, r_large, front, 0.0));
+        sl_samples.push_back(
+            analysis::sample_small_large(v, h.heap_indices, r_small, r_large, front, 0.0));
       }
       ++next_sl;
     }
     if (sys.steps() % P.removal_interval == 0 || k_spread == spread_steps) {
       remove_escaped();
-      prog.update("spreading", sys.time(), static_cast<double>(done) / static_cast<double>(planned), done);
+      prog.update("spreading", sys.time(), static_cast<double>(done) / static_cast<double>(planned),
+                  done);
       if (prog.cancelled()) sys.set_status(RunStatus::Cancelled, "cancelled");
     }
     ok = sys.status() == RunStatus::Ok;
@@ -511,18 +518,22 @@ Result SpreadingScene::run(const RunOptions& opts) {
 
   // Analysis.
   const double t_an0 = wall_clock();
-  prog.update("analysis", sys.time(), static_cast<double>(done) / static_cast<double>(planned), done);
+  prog.update("analysis", sys.time(), static_cast<double>(done) / static_cast<double>(planned),
+              done);
   if (sys.status() == RunStatus::Ok) remove_escaped();
   const ParticleStore& p = sys.particles();
   const double front = sys.walls()[blade_w].hi.x;
   OwnedParticles bed;
   size_t on_supply = 0, beyond_end = 0;
   for (size_t i = 0; i < p.size(); ++i) {
-    const bool deposited = p.x[i] >= 0.0 && p.x[i] <= P.spreading_length && p.z[i] >= 0.0 &&
-                           p.x[i] < front;
-    if (deposited) bed.add(p, i);
-    else if (p.x[i] < 0.0) ++on_supply;
-    else if (p.x[i] > P.spreading_length || p.z[i] < 0.0) ++beyond_end;
+    const bool deposited =
+        p.x[i] >= 0.0 && p.x[i] <= P.spreading_length && p.z[i] >= 0.0 && p.x[i] < front;
+    if (deposited)
+      bed.add(p, i);
+    else if (p.x[i] < 0.0)
+      ++on_supply;
+    else if (p.x[i] > P.spreading_length || p.z[i] < 0.0)
+      ++beyond_end;
   }
   const size_t deposited = bed.x.size(), heap = p.size() - deposited;
   json& m = res.metrics;
@@ -560,9 +571,27 @@ Result SpreadingScene::run(const RunOptions& opts) {
     m.update(analysis::small_large_series_json(sl_samples));
   }
   if (P.record_heap) {
-    const auto summary =
-        analysis::summarise_recoating_angles(ra_samples, 0.0, P.spreading_length, 0.2);
-    m.update(summary.to_json());
+    // A heap that already hangs over the plate's far end is cut by the edge (its length and
+    // angle are those of the edge, not of the heap): such samples stay in RA_series, marked,
+    // but not in the summaries.
+    std::vector<analysis::HeapSample> valid;
+    std::vector<bool> cut;
+    for (const auto& s : ra_samples) {
+      cut.push_back(s.blade_x + s.L_heap > P.spreading_length);
+      if (!cut.back()) valid.push_back(s);
+    }
+    const auto summary = analysis::summarise_recoating_angles(valid, 0.0, P.spreading_length, 0.2);
+    json ra = summary.to_json();
+    json series = json::array();
+    for (size_t k = 0; k < ra_samples.size(); ++k) {
+      json one = ra_samples[k].to_json();
+      one["blade_fraction"] = ra_samples[k].blade_x / P.spreading_length;
+      one["reaches_plate_end"] = static_cast<bool>(cut[k]);
+      series.push_back(one);
+    }
+    ra["RA_series"] = series;
+    ra["RA_samples_reaching_plate_end"] = ra_samples.size() - valid.size();
+    m.update(ra);
     res.series["heap_profiles"] = heap_profiles;
   }
   if (P.record_flow && flow_done) {
@@ -572,8 +601,8 @@ Result SpreadingScene::run(const RunOptions& opts) {
   if (P.record_blade_force) {
     m["blade_force_max_N"] = bf_max;
     m["blade_force_mean_N"] = bf_n ? bf_sum / static_cast<double>(bf_n) : 0.0;
-    res.series["blade_force"] = {{"t_s", s_t},   {"blade_x_mm", s_x}, {"Fx_N", s_fx},
-                                 {"Fz_N", s_fz}, {"F_max_N", s_fmax}};
+    res.series["blade_force"] = {
+        {"t_s", s_t}, {"blade_x_mm", s_x}, {"Fx_N", s_fx}, {"Fz_N", s_fz}, {"F_max_N", s_fmax}};
   }
   const double t_analysis = wall_clock() - t_an0;
   if (!opts.out_dir.empty()) save_packing_state(opts.out_dir + "/final_state.data", sys);
@@ -585,8 +614,10 @@ Result SpreadingScene::run(const RunOptions& opts) {
   res.timings["particles_final"] = p.size();
   res.timings["particle_steps"] = particle_steps;
   res.timings["particle_steps_per_s"] = wall > 0 ? particle_steps / wall : 0.0;
-  res.timings["phases_s"] = {{"generation", t_generation}, {"release_rest", t_rest},
-                             {"spreading", t_spread},       {"settle", t_settle},
+  res.timings["phases_s"] = {{"generation", t_generation},
+                             {"release_rest", t_rest},
+                             {"spreading", t_spread},
+                             {"settle", t_settle},
                              {"analysis", t_analysis}};
   return res;
 }
@@ -608,14 +639,17 @@ std::unique_ptr<Scene> parse_spreading(ObjectReader& r) {
   P.blade_thickness = pos("blade_thickness_um", 1e-6, 1e6);
   P.generation_gap = r.number_or("generation_gap_um", 5.0, 0.0, 1e6) * 1e-6;
   P.rest_time = r.number("rest_time_ms", 0.0, 1e5) * 1e-3;
-  if (r.has("rest_ke_threshold_J")) P.rest_ke_threshold = r.number_excl("rest_ke_threshold_J", 0, true, 1.0, false);
+  if (r.has("rest_ke_threshold_J"))
+    P.rest_ke_threshold = r.number_excl("rest_ke_threshold_J", 0, true, 1.0, false);
   P.settle_time = r.number("settle_time_ms", 0.0, 1e5) * 1e-3;
   if (r.has("record")) {
     const json& rec = r.raw("record");
     if (!rec.is_array())
-      throw InputError(r.path_of("record"),
-                       "must be an array of \"bed\", \"segregation\", \"heap\", \"flow\", \"blade_force\"");
-    P.record_bed = P.record_segregation = P.record_heap = P.record_flow = P.record_blade_force = false;
+      throw InputError(
+          r.path_of("record"),
+          "must be an array of \"bed\", \"segregation\", \"heap\", \"flow\", \"blade_force\"");
+    P.record_bed = P.record_segregation = P.record_heap = P.record_flow = P.record_blade_force =
+        false;
     for (size_t k = 0; k < rec.size(); ++k) {
       const std::string s = rec[k].is_string() ? rec[k].get<std::string>() : "";
       bool* flag = s == "bed"           ? &P.record_bed
@@ -625,8 +659,9 @@ std::unique_ptr<Scene> parse_spreading(ObjectReader& r) {
                    : s == "blade_force" ? &P.record_blade_force
                                         : nullptr;
       if (!flag)
-        throw InputError(r.path_of("record") + "[" + std::to_string(k) + "]",
-                         "must be one of \"bed\", \"segregation\", \"heap\", \"flow\", \"blade_force\"");
+        throw InputError(
+            r.path_of("record") + "[" + std::to_string(k) + "]",
+            "must be one of \"bed\", \"segregation\", \"heap\", \"flow\", \"blade_force\"");
       *flag = true;
     }
   }
@@ -662,8 +697,10 @@ std::unique_ptr<Scene> parse_spreading(ObjectReader& r) {
                                      format_number(P.width * 1e6));
   if (P.record_bed) {
     if (P.width - 2 * kBedMargin < kBedBox * (1 - 1e-9))
-      throw InputError("width_um", "must be >= 200 um for the bed metrics (50 um margins and one "
-                                   "100 um box); got " + format_number(P.width * 1e6));
+      throw InputError("width_um",
+                       "must be >= 200 um for the bed metrics (50 um margins and one "
+                       "100 um box); got " +
+                           format_number(P.width * 1e6));
     if (P.analysis_length < kBedBox * (1 - 1e-9))
       throw InputError("analysis_length_mm", "must be >= 0.1 (one 100 um box) for the bed metrics");
   }
@@ -679,8 +716,10 @@ std::unique_ptr<Scene> parse_spreading(ObjectReader& r) {
   return std::make_unique<SpreadingScene>(std::move(c), std::move(P), std::move(powder));
 }
 
-// Fidelity levels. Each knob of spreading-scene.md is written out; only the knobs change between
-// levels (geometry ratios, powder, contacts and blade speed stay those of the reference).
+// Fidelity levels, every knob written out. Between levels only the fidelity knobs of
+// spreading-scene.md change (lengths, width, truncation, modulus, dt fraction, rest and settle),
+// plus the heap-sampling range that a short plate needs; gap, heights, blade, powder D-values,
+// contacts and blade speed stay those of the reference.
 json preset_spreading(const std::string& name) {
   json j = reference_common("spreading", 9.81);
   j["supply_length_mm"] = 15.0;
@@ -693,7 +732,7 @@ json preset_spreading(const std::string& name) {
   j["spreading_height_um"] = 60.0;
   j["blade_thickness_um"] = 100.0;
   j["generation_gap_um"] = 5.0;
-  j["powder"] = {{"D10_um", 10.0}, {"D50_um", 18.0}, {"D90_um", 32.0},
+  j["powder"] = {{"D10_um", 10.0},  {"D50_um", 18.0},   {"D90_um", 32.0},
                  {"d_min_um", 5.0}, {"d_max_um", 70.0}, {"porosity", 0.5}};
   j["rest_time_ms"] = 300.0;
   j["settle_time_ms"] = 100.0;
@@ -704,8 +743,9 @@ json preset_spreading(const std::string& name) {
   j["flow_snapshot_fraction"] = 0.5;
   j["blade_force_points"] = 400;
   j["removal_interval_steps"] = 200;
-  auto level = [&](double L_supply, double L_spread, double blind, double analysis_len, double width,
-                   double d_min, double E, double dt_fraction, double rest_ms, double settle_ms) {
+  auto level = [&](double L_supply, double L_spread, double blind, double analysis_len,
+                   double width, double d_min, double E, double dt_fraction, double rest_ms,
+                   double settle_ms) {
     j["supply_length_mm"] = L_supply;
     j["spreading_length_mm"] = L_spread;
     j["blind_length_mm"] = blind;
@@ -723,13 +763,17 @@ json preset_spreading(const std::string& name) {
     level(0.6, 0.6, 0.15, 0.4, 200.0, 15.0, 2e6, 0.2, 6.0, 3.0);
     j["powder"]["d_max_um"] = 40.0;
     j["heap_samples"] = 4;
+    // Short plates: the heap (about 0.3 mm long here) must still end on the plate.
+    j["heap_sample_range"] = {0.0, 0.4};
     j["heap_small_large_samples"] = 10;
     j["blade_force_points"] = 100;
   } else if (name == "spreading-quick") {
     level(1.5, 1.5, 0.4, 0.9, 200.0, 12.0, 2e6, 0.2, 8.0, 5.0);
+    j["heap_sample_range"] = {0.0, 0.55};  // the heap is about 0.6 mm long
     j["powder"]["d_max_um"] = 50.0;
   } else if (name == "spreading-standard") {
     level(3.0, 3.0, 0.8, 1.8, 250.0, 10.0, 2e6, 0.15, 20.0, 15.0);
+    j["heap_sample_range"] = {0.0, 0.7};
     j["powder"]["d_max_um"] = 60.0;
   } else if (name != "spreading-paper") {
     throw InputError("preset", "unknown spreading preset \"" + name + "\"");

@@ -30,12 +30,12 @@ struct SpreadingParams {
 
   bool record_bed = true, record_segregation = true, record_heap = true, record_flow = true,
        record_blade_force = true;
-  int heap_samples = 6;                  // recoating-angle samples over the building plate
+  int heap_samples = 6;                    // recoating-angle samples over the building plate
   double heap_from = 0.0, heap_to = 0.84;  // heap_sample_range, fractions of spreading_length
-  int small_large_samples = 30;          // heap_small_large samples over the blade's travel
-  double flow_snapshot_fraction = 0.5;   // blade position of the flow-zone snapshot
-  int blade_force_points = 400;          // points of the blade-force series
-  int64_t removal_interval = 200;        // removal_interval_steps
+  int small_large_samples = 30;            // heap_small_large samples over the blade's travel
+  double flow_snapshot_fraction = 0.5;     // blade position of the flow-zone snapshot
+  int blade_force_points = 400;            // points of the blade-force series
+  int64_t removal_interval = 200;          // removal_interval_steps
 
   // Derived at parse time.
   int64_t particles = 0;  // (1 - porosity) * box volume / mean particle volume

@@ -47,7 +47,8 @@ void for_each_leaf(const json& j, const std::string& path,
   if (j.is_object()) {
     for (auto it = j.begin(); it != j.end(); ++it) for_each_leaf(*it, path + "." + it.key(), f);
   } else if (j.is_array()) {
-    for (size_t k = 0; k < j.size(); ++k) for_each_leaf(j[k], path + "[" + std::to_string(k) + "]", f);
+    for (size_t k = 0; k < j.size(); ++k)
+      for_each_leaf(j[k], path + "[" + std::to_string(k) + "]", f);
   } else {
     f(path, j);
   }
@@ -98,12 +99,29 @@ TEST(SpreadingSmoke, EveryMetricPresentAndFinite) {
   const Result& r = smoke();
   ASSERT_EQ(r.status, RunStatus::Ok) << r.reason;
   const json& m = r.metrics;
-  for (const char* key :
-       {"H_mean_um", "H_std_um", "phi_mean", "phi_std", "empty_boxes", "H_map_um", "phi_map",
-        "D43_profile", "D43_profile_vs_fraction", "heap_small_large", "RA_HL_deg", "RA_attack_deg",
-        "RA_attack_std_deg", "RA_series", "outliers_dropped", "flow_zones", "max_overlap_ratio",
-        "blade_force_max_N", "particles_generated", "particles_deposited", "particles_in_heap",
-        "particles_removed", "generation_height_um"})
+  for (const char* key : {"H_mean_um",
+                          "H_std_um",
+                          "phi_mean",
+                          "phi_std",
+                          "empty_boxes",
+                          "H_map_um",
+                          "phi_map",
+                          "D43_profile",
+                          "D43_profile_vs_fraction",
+                          "heap_small_large",
+                          "RA_HL_deg",
+                          "RA_attack_deg",
+                          "RA_attack_std_deg",
+                          "RA_series",
+                          "outliers_dropped",
+                          "flow_zones",
+                          "max_overlap_ratio",
+                          "blade_force_max_N",
+                          "particles_generated",
+                          "particles_deposited",
+                          "particles_in_heap",
+                          "particles_removed",
+                          "generation_height_um"})
     EXPECT_TRUE(m.contains(key)) << key;
   for (const char* key : {"blade_force", "flow_snapshot", "heap_profiles"})
     EXPECT_TRUE(r.series.contains(key)) << key;
@@ -162,7 +180,8 @@ TEST(SpreadingScene, EstimateCountsEveryPhase) {
 }
 
 TEST(SpreadingScene, PresetsAreValidScenes) {
-  for (const char* name : {"spreading-smoke", "spreading-quick", "spreading-standard", "spreading-paper"}) {
+  for (const char* name :
+       {"spreading-smoke", "spreading-quick", "spreading-standard", "spreading-paper"}) {
     const json s = preset_scene(name);
     EXPECT_NO_THROW(parse_scene(s)) << name;
   }
@@ -176,7 +195,8 @@ TEST(SpreadingScene, BadScenesAreRefusedNamingTheField) {
     return refusal(s);
   };
   auto expect_field = [](const std::string& msg, const std::string& field) {
-    EXPECT_NE(msg.find(field), std::string::npos) << "message \"" << msg << "\" should name " << field;
+    EXPECT_NE(msg.find(field), std::string::npos)
+        << "message \"" << msg << "\" should name " << field;
   };
   expect_field(with([](json& s) { s["supply_length_mm"] = -1.0; }), "supply_length_mm");
   expect_field(with([](json& s) { s["spreading_length_mm"] = -2.0; }), "spreading_length_mm");

@@ -1,0 +1,50 @@
+#pragma once
+// The scheduler embedded in the service: one background thread that runs the store's unfinished
+// campaigns (queued or running) one after another, oldest first, each with a LocalExecutor of
+// `workers` processes, and sleeps until the API submits another. A campaign left running by a
+// service that died is resumed: its interrupted runs are queued again, finished runs kept.
+//
+// The thread lives as long as the runner: local workers get SIGTERM when the thread that forked
+// them exits (PR_SET_PDEATHSIG is per thread), so it must not be a short-lived one.
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <mutex>
+#include <string>
+#include <thread>
+
+namespace ss::api {
+
+struct RunnerOptions {
+  std::string db_path;
+  std::string worker_binary;  // the spreadsense binary
+  std::size_t workers = 0;    // 0: the number of cores
+  double idle_check_s = 2.0;  // how often an idle runner looks in the store anyway
+};
+
+class CampaignRunner {
+ public:
+  explicit CampaignRunner(RunnerOptions options);
+  ~CampaignRunner();  // stop()
+  CampaignRunner(const CampaignRunner&) = delete;
+  CampaignRunner& operator=(const CampaignRunner&) = delete;
+
+  void start();
+  void wake();  // a campaign was submitted or cancelled
+  // Stops the running campaign's workers (their runs go back to the queue) and joins.
+  void stop();
+  std::int64_t active_campaign() const { return active_.load(); }
+
+ private:
+  void loop();
+
+  RunnerOptions options_;
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+  std::atomic<std::int64_t> active_{0};
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool woken_ = false;
+};
+
+}  // namespace ss::api

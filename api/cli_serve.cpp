@@ -1,0 +1,286 @@
+#include "api/cli_serve.hpp"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <climits>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <iostream>
+#include <optional>
+#include <thread>
+
+#include "api/api.hpp"
+#include "api/campaign_runner.hpp"
+#include "api/server.hpp"
+#include "db/store.hpp"
+#include "engine/cli.hpp"
+
+#ifndef SS_WEB_STATIC_DIR
+#define SS_WEB_STATIC_DIR "web_static"
+#endif
+#ifndef SS_VERSION
+#define SS_VERSION "0.0.0"
+#endif
+
+namespace ss {
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: spreadsense serve [--db PATH] [--port 8080] [--bind 127.0.0.1] [--workers N]\n"
+    "                         [--token T] [--static DIR] [--demo]\n"
+    "  --db PATH      SQLite store (default spreadsense.db); PATH.work/ holds the runs' files\n"
+    "  --port N       TCP port, 0 for any free one (default 8080)\n"
+    "  --bind ADDR    address to listen on (default 127.0.0.1); any non-loopback address\n"
+    "                 needs --token\n"
+    "  --workers N    worker processes for the embedded scheduler (default: the cores)\n"
+    "  --token T      every POST then needs 'Authorization: Bearer T' (at least 16 printable\n"
+    "                 characters; the SPREADSENSE_TOKEN environment variable works too)\n"
+    "  --static DIR   the dashboard's folder (default: the source tree's web_static/)\n"
+    "  --demo         submit the demo campaigns (function OAT, Sobol, Morris and a small\n"
+    "                 spreading OAT) unless they are already in the store\n"
+    "The first line on stdout is 'spreadsense serve: dashboard at http://ADDR:PORT/'.\n"
+    "SIGINT/SIGTERM stop it: running runs go back to the queue and resume at the next start.\n";
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_serve_signal(int) { g_stop.store(true); }
+
+std::optional<long long> parse_int(const std::string& s, long long lo, long long hi) {
+  char* end = nullptr;
+  errno = 0;
+  const long long v = std::strtoll(s.c_str(), &end, 10);
+  if (s.empty() || !end || *end || errno != 0 || v < lo || v > hi) return std::nullopt;
+  return v;
+}
+
+// The same lock `campaign run` takes: one orchestrator per database, so resuming a dead one's
+// running runs never steals those of a live one.
+class DatabaseLock {
+ public:
+  explicit DatabaseLock(const std::string& db_path) {
+    const std::string path = db_path + ".lock";
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw std::runtime_error("cannot open " + path + ": " + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      throw std::runtime_error("another spreadsense orchestrator (serve or campaign run) is "
+                               "using " +
+                               db_path + " (lock " + path + ")");
+    }
+  }
+  ~DatabaseLock() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  DatabaseLock(const DatabaseLock&) = delete;
+  DatabaseLock& operator=(const DatabaseLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
+std::string self_binary() {
+  char buf[PATH_MAX];
+  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
+  if (n <= 0) throw std::runtime_error("cannot read /proc/self/exe: " + std::string(std::strerror(errno)));
+  return std::string(buf, static_cast<std::size_t>(n));
+}
+
+// Small campaigns that exercise every view of the dashboard: OAT with replicate noise, Sobol,
+// Morris on analytic functions (instant), and a DEM spreading OAT whose factors sit on two
+// contact types (a minute or so of CPU per run).
+std::vector<json> demo_campaigns() {
+  const json fn_limits = {{"max_runs", 2000}, {"run_timeout_s", 60}, {"max_attempts", 2}};
+  json oat = {{"name", "demo-ishigami-oat"},
+              {"base", {{"preset", "function"}, {"overrides", {{"noise_std", 0.25}}}}},
+              {"factors",
+               {{{"param", "x1"}, {"levels", {-3, -1.5, 0, 1.5, 3}}},
+                {{"param", "x2"}, {"levels", {-3, -1.5, 0, 1.5, 3}}},
+                {{"param", "x3"}, {"levels", {-3, -1.5, 0, 1.5, 3}}}}},
+              {"design", {{"type", "oat"}}},
+              {"replicates", {{"same_initial_state", 3}, {"new_generation", 2}}},
+              {"metrics", {"y"}},
+              {"limits", fn_limits}};
+  const double pi = 3.141592653589793;
+  json sobol = {{"name", "demo-ishigami-sobol"},
+                {"base", {{"preset", "function"}}},
+                {"factors",
+                 {{{"param", "x1"}, {"bounds", {-pi, pi}}},
+                  {{"param", "x2"}, {"bounds", {-pi, pi}}},
+                  {{"param", "x3"}, {"bounds", {-pi, pi}}}}},
+                {"design", {{"type", "sobol"}, {"n", 64}, {"seed", 7}}},
+                {"metrics", {"y"}},
+                {"limits", fn_limits}};
+  json morris = {{"name", "demo-linear-morris"},
+                 {"base",
+                  {{"preset", "function"},
+                   {"overrides",
+                    {{"name", "linear"},
+                     {"coefficients", {1.0, 2.0, 4.0}},
+                     {"a", nullptr},
+                     {"b", nullptr}}}}},
+                 {"factors",
+                  {{{"param", "x1"}, {"bounds", {0, 1}}},
+                   {{"param", "x2"}, {"bounds", {0, 1}}},
+                   {{"param", "x3"}, {"bounds", {0, 1}}}}},
+                 {"design", {{"type", "morris"}, {"r", 8}, {"levels", 4}, {"seed", 3}}},
+                 {"metrics", {"y"}},
+                 {"limits", fn_limits}};
+  json spreading = {
+      {"name", "demo-spreading-smoke"},
+      {"base", {{"preset", "spreading-smoke"}}},
+      {"factors",
+       {{{"param", "sliding_friction"}, {"contact", "po/po"}, {"levels", {0.7, 1.0}}},
+        {{"param", "sliding_friction"}, {"contact", "all"}, {"levels", {0.7, 1.0}}}}},
+      {"design", {{"type", "oat"}}},
+      {"replicates", {{"same_initial_state", 2}}},
+      {"metrics", {"H_mean_um", "phi_mean", "RA_attack_deg", "RA_HL_deg"}},
+      {"limits", {{"max_runs", 20}, {"run_timeout_s", 900}, {"max_attempts", 2}}}};
+  return {oat, sobol, morris, spreading};
+}
+
+struct Options {
+  std::string db = "spreadsense.db";
+  int port = 8080;
+  std::string bind = "127.0.0.1";
+  std::size_t workers = 0;
+  std::string token;
+  std::string static_dir = SS_WEB_STATIC_DIR;
+  bool demo = false;
+};
+
+bool printable_token(const std::string& t) {
+  for (unsigned char c : t)
+    if (c <= 0x20 || c >= 0x7f) return false;
+  return true;
+}
+
+}  // namespace
+
+int cmd_serve(const std::vector<std::string>& args) {
+  Options o;
+  if (const char* env = std::getenv("SPREADSENSE_TOKEN")) o.token = env;
+  auto bad = [](const std::string& why) {
+    std::cerr << "spreadsense serve: " << why << "\n" << kUsage;
+    return kExitInvalid;
+  };
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& s = args[i];
+    const bool has_value = i + 1 < args.size();
+    if (s == "--help" || s == "-h") {
+      std::cout << kUsage;
+      return kExitOk;
+    } else if (s == "--db" && has_value) {
+      o.db = args[++i];
+    } else if (s == "--port" && has_value) {
+      const auto n = parse_int(args[++i], 0, 65535);
+      if (!n) return bad("--port must be an integer in [0, 65535], got \"" + args[i] + "\"");
+      o.port = static_cast<int>(*n);
+    } else if (s == "--bind" && has_value) {
+      o.bind = args[++i];
+    } else if (s == "--workers" && has_value) {
+      const auto n = parse_int(args[++i], 1, 1024);
+      if (!n) return bad("--workers must be an integer in [1, 1024], got \"" + args[i] + "\"");
+      o.workers = static_cast<std::size_t>(*n);
+    } else if (s == "--token" && has_value) {
+      o.token = args[++i];
+    } else if (s == "--static" && has_value) {
+      o.static_dir = args[++i];
+    } else if (s == "--demo") {
+      o.demo = true;
+    } else {
+      return bad("unexpected argument \"" + s + "\"");
+    }
+  }
+  if (o.db.empty()) return bad("--db must not be empty");
+  if (!o.token.empty() && (o.token.size() < 16 || o.token.size() > 4096 || !printable_token(o.token)))
+    return bad("the token must be 16 to 4096 printable characters without spaces");
+  if (!api::is_loopback(o.bind) && o.token.empty()) {
+    std::cerr << "spreadsense serve: refusing to listen on " << o.bind
+              << " without a token: a non-loopback address lets other machines submit and "
+                 "cancel campaigns. Give --token T (every POST then needs 'Authorization: "
+                 "Bearer T'), or bind to 127.0.0.1.\n";
+    return kExitInvalid;
+  }
+  std::error_code ec;
+  if (!std::filesystem::is_directory(o.static_dir, ec))
+    std::cerr << "spreadsense serve: warning: no dashboard folder at " << o.static_dir
+              << " (the API works; give --static DIR)\n";
+
+  try {
+    db::Store store(o.db);
+    DatabaseLock lock(o.db);
+    api::CampaignRunner runner({o.db, self_binary(), o.workers, 2.0});
+    api::RunnerControl control{[&runner] { runner.wake(); },
+                               [&runner] { return runner.active_campaign(); }};
+    const int workers = static_cast<int>(
+        o.workers ? o.workers : std::max(1u, std::thread::hardware_concurrency()));
+    api::Api api({o.static_dir, o.token, workers, SS_VERSION}, store, control);
+    api::Server server({o.bind, o.port, 1 << 20}, api);
+    std::string error;
+    if (!server.bind(error)) {
+      std::cerr << "spreadsense serve: " << error << "\n";
+      return kExitFailure;
+    }
+
+    struct sigaction sa {};
+    sa.sa_handler = on_serve_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, nullptr);
+    sigaction(SIGTERM, &sa, nullptr);
+    // The scheduler thread starts before SIGPIPE is blocked, so the workers it forks keep the
+    // default disposition; the HTTP threads (started below) inherit the block, so a client that
+    // hangs up makes send() fail with EPIPE instead of killing the service.
+    runner.start();
+    sigset_t pipe_set;
+    sigemptyset(&pipe_set);
+    sigaddset(&pipe_set, SIGPIPE);
+    pthread_sigmask(SIG_BLOCK, &pipe_set, nullptr);
+
+    if (o.demo) {
+      for (const auto& spec : demo_campaigns()) {
+        api::Request req;
+        req.method = "POST";
+        req.path = req.raw_target = "/api/campaigns";
+        req.headers["content-type"] = "application/json";
+        if (!o.token.empty()) req.headers["authorization"] = "Bearer " + o.token;
+        req.body = spec.dump();
+        const auto res = api.handle(req);
+        const auto body = json::parse(res.body, nullptr, false);
+        if (res.status == 201 || res.status == 200) {
+          std::cerr << "spreadsense serve: demo campaign " << body.value("id", 0) << " \""
+                    << spec["name"].get<std::string>() << "\" "
+                    << (res.status == 201 ? "submitted" : "already in the store") << "\n";
+        } else {
+          std::cerr << "spreadsense serve: demo campaign \"" << spec["name"].get<std::string>()
+                    << "\" refused: " << res.body << "\n";
+        }
+      }
+    }
+
+    std::thread http([&server] { server.serve(); });
+    const std::string host = o.bind.find(':') != std::string::npos ? "[" + o.bind + "]" : o.bind;
+    std::cout << "spreadsense serve: dashboard at http://" << host << ":" << server.port() << "/"
+              << std::endl;
+    std::cerr << "spreadsense serve: API at http://" << host << ":" << server.port()
+              << "/api/ (store " << o.db << ", " << workers << " workers"
+              << (o.token.empty() ? "" : ", token required for POST") << "); Ctrl-C stops\n";
+    while (!g_stop.load()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    std::cerr << "spreadsense serve: stopping (running runs go back to the queue)\n";
+    server.stop();
+    http.join();
+    runner.stop();
+    return kExitOk;
+  } catch (const std::exception& e) {
+    std::cerr << "spreadsense serve: " << e.what() << "\n";
+    return kExitFailure;
+  }
+}
+
+}  // namespace ss

@@ -1,0 +1,190 @@
+#include "api/openapi.hpp"
+
+namespace ss::api {
+
+namespace {
+
+// Kept as JSON text so it reads like the document it is.
+constexpr const char* kDocument = R"JSON({
+  "openapi": "3.0.3",
+  "info": {
+    "title": "spreadsense",
+    "description": "DEM powder-spreading campaigns: submit a design of experiments, follow its runs, read sensitivity results. Errors are {\"error\": {\"code\", \"message\", \"field\"}}. When the server was started with --token, every POST needs Authorization: Bearer <token>.",
+    "version": "VERSION"
+  },
+  "servers": [{"url": "/"}],
+  "components": {
+    "securitySchemes": {"bearer": {"type": "http", "scheme": "bearer"}},
+    "parameters": {
+      "CampaignId": {"name": "id", "in": "path", "required": true,
+                     "schema": {"type": "integer", "minimum": 1}},
+      "RunHash": {"name": "hash", "in": "path", "required": true,
+                  "description": "SHA-256 of the run's resolved scene, 64 lowercase hex digits",
+                  "schema": {"type": "string", "pattern": "^[0-9a-f]{64}$"}}
+    },
+    "responses": {
+      "BadRequest": {"description": "malformed JSON, unknown query parameter, bad id or path",
+                     "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
+      "Unauthorized": {"description": "missing or wrong bearer token (servers started with --token)",
+                       "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
+      "NotFound": {"description": "no such campaign, run or endpoint",
+                   "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
+      "MethodNotAllowed": {"description": "the path exists but not with this method (Allow header lists them)",
+                           "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
+      "Conflict": {"description": "the campaign is already finished or cancelled",
+                   "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
+      "TooLarge": {"description": "request body over 1 MiB",
+                   "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
+      "UnsupportedMediaType": {"description": "a body that is not application/json",
+                               "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
+      "Unprocessable": {"description": "well-formed JSON that is not a valid campaign; field is its JSON path",
+                        "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}}
+    },
+    "schemas": {
+      "Error": {
+        "type": "object", "required": ["error"],
+        "properties": {"error": {"type": "object", "required": ["code", "message", "field"],
+          "properties": {"code": {"type": "string"}, "message": {"type": "string"},
+                         "field": {"type": "string", "nullable": true}}}}
+      },
+      "CampaignFile": {
+        "type": "object", "additionalProperties": false,
+        "description": "A campaign file as in orchestrator/README.md; validated as `spreadsense campaign run` does.",
+        "required": ["name", "base", "factors", "design"],
+        "properties": {
+          "name": {"type": "string", "minLength": 1, "maxLength": 200},
+          "base": {"type": "object", "description": "{\"preset\": NAME, \"overrides\": {...}} or {\"scene\": {...}}"},
+          "factors": {"type": "array", "minItems": 1, "maxItems": 64, "items": {
+            "type": "object", "required": ["param"],
+            "properties": {"param": {"type": "string"},
+                           "contact": {"type": "string", "enum": ["po/po", "po/pl", "po/bl", "all"]},
+                           "levels": {"type": "array", "items": {"type": "number"}},
+                           "bounds": {"type": "array", "minItems": 2, "maxItems": 2, "items": {"type": "number"}}}}},
+          "design": {"type": "object", "required": ["type"],
+                     "properties": {"type": {"type": "string", "enum": ["oat", "full_factorial", "lhs", "sobol", "morris"]},
+                                    "n": {"type": "integer"}, "r": {"type": "integer"},
+                                    "levels": {"type": "integer"}, "seed": {"type": "integer"}}},
+          "replicates": {"type": "object", "properties": {"same_initial_state": {"type": "integer"},
+                         "new_generation": {"type": "integer"}, "every_point": {"type": "boolean"}}},
+          "metrics": {"type": "array", "items": {"type": "string"}},
+          "limits": {"type": "object", "properties": {"max_runs": {"type": "integer"},
+                     "run_timeout_s": {"type": "number"}, "max_attempts": {"type": "integer"}}}
+        }
+      },
+      "CampaignState": {
+        "type": "object",
+        "description": "As `spreadsense campaign status --json`, plus the design, factors and timestamps. Counts are over the campaign's points.",
+        "properties": {
+          "id": {"type": "integer"}, "name": {"type": "string"},
+          "status": {"type": "string", "enum": ["queued", "running", "done", "failed", "cancelled"]},
+          "total": {"type": "integer"}, "done": {"type": "integer"}, "failed": {"type": "integer"},
+          "running": {"type": "integer"}, "queued": {"type": "integer"}, "unstable": {"type": "integer"},
+          "cancelled": {"type": "integer"},
+          "eta_s": {"type": "number", "nullable": true},
+          "mean_run_wall_s": {"type": "number"},
+          "design": {"type": "string"}, "factors": {"type": "array", "items": {"type": "string"}},
+          "base_preset": {"type": "string"},
+          "created_at": {"type": "number"}, "updated_at": {"type": "number"},
+          "active": {"type": "boolean", "description": "the embedded scheduler is running it now"}
+        }
+      },
+      "CampaignDetail": {
+        "allOf": [{"$ref": "#/components/schemas/CampaignState"}, {"type": "object", "properties": {
+          "spec": {"$ref": "#/components/schemas/CampaignFile"},
+          "metrics": {"type": "array", "items": {"type": "string"}},
+          "events": {"type": "array", "items": {"type": "object"}}}}]
+      },
+      "CampaignRun": {
+        "type": "object",
+        "properties": {
+          "point_index": {"type": "integer"}, "replicate_kind": {"type": "string", "enum": ["none", "same_state", "new_generation"]},
+          "replicate_index": {"type": "integer"}, "run_hash": {"type": "string"},
+          "status": {"type": "string", "enum": ["queued", "running", "done", "failed", "cancelled", "unstable"]},
+          "attempts": {"type": "integer"}, "factors": {"type": "object"},
+          "metrics": {"type": "object", "additionalProperties": {"type": "number", "nullable": true}},
+          "reason": {"type": "string"},
+          "series": {"type": "object", "description": "only with ?series=KEY,..."}
+        }
+      },
+      "Run": {
+        "type": "object",
+        "properties": {
+          "hash": {"type": "string"}, "status": {"type": "string"}, "attempts": {"type": "integer"},
+          "seed": {"type": "integer"}, "reason": {"type": "string"},
+          "started_at": {"type": "number", "nullable": true}, "ended_at": {"type": "number", "nullable": true},
+          "wall_time_s": {"type": "number", "nullable": true},
+          "scene": {"type": "object", "description": "the fully resolved scene"},
+          "metrics": {"type": "object", "additionalProperties": {"type": "number", "nullable": true}},
+          "series": {"type": "object", "description": "non-numeric metrics (H_map_um, D43_profile, RA_series, ...), series and timings"}
+        }
+      }
+    }
+  },
+  "paths": {
+    "/api/health": {"get": {"summary": "Liveness, versions, scheduler state",
+      "responses": {"200": {"description": "ok", "content": {"application/json": {"schema": {"type": "object"}}}}}}},
+    "/api/openapi.json": {"get": {"summary": "This document",
+      "responses": {"200": {"description": "OpenAPI 3 document", "content": {"application/json": {"schema": {"type": "object"}}}}}}},
+    "/api/presets": {"get": {"summary": "Scene presets with their complete scenes, contact parameters and types, designs",
+      "responses": {"200": {"description": "presets", "content": {"application/json": {"schema": {"type": "object"}}}}}}},
+    "/api/campaigns": {
+      "get": {"summary": "All campaigns with progress, newest first",
+        "responses": {"200": {"description": "campaigns", "content": {"application/json": {"schema": {"type": "array", "items": {"$ref": "#/components/schemas/CampaignState"}}}}}}},
+      "post": {"summary": "Submit a campaign; the embedded scheduler runs it",
+        "security": [{"bearer": []}, {}],
+        "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CampaignFile"}}}},
+        "responses": {
+          "201": {"description": "created (Location header)", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CampaignState"}}}},
+          "200": {"description": "the same file was already submitted: that campaign", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CampaignState"}}}},
+          "400": {"$ref": "#/components/responses/BadRequest"}, "401": {"$ref": "#/components/responses/Unauthorized"},
+          "409": {"$ref": "#/components/responses/Conflict"},
+          "413": {"$ref": "#/components/responses/TooLarge"}, "415": {"$ref": "#/components/responses/UnsupportedMediaType"},
+          "422": {"$ref": "#/components/responses/Unprocessable"}}}
+    },
+    "/api/campaigns/{id}": {"get": {"summary": "One campaign: progress, ETA, spec, recent events",
+      "parameters": [{"$ref": "#/components/parameters/CampaignId"}],
+      "responses": {"200": {"description": "campaign", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CampaignDetail"}}}},
+                    "400": {"$ref": "#/components/responses/BadRequest"}, "404": {"$ref": "#/components/responses/NotFound"}}}},
+    "/api/campaigns/{id}/cancel": {"post": {"summary": "Cancel the campaign's queued runs and stop its workers",
+      "security": [{"bearer": []}, {}],
+      "parameters": [{"$ref": "#/components/parameters/CampaignId"}],
+      "requestBody": {"required": false, "content": {"application/json": {"schema": {"type": "object", "maxProperties": 0}}}},
+      "responses": {"200": {"description": "cancelled", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CampaignState"}}}},
+                    "400": {"$ref": "#/components/responses/BadRequest"}, "401": {"$ref": "#/components/responses/Unauthorized"},
+                    "404": {"$ref": "#/components/responses/NotFound"}, "409": {"$ref": "#/components/responses/Conflict"},
+                    "415": {"$ref": "#/components/responses/UnsupportedMediaType"}, "422": {"$ref": "#/components/responses/Unprocessable"}}}},
+    "/api/campaigns/{id}/runs": {"get": {"summary": "The campaign's points with their runs' status, factors and numeric metrics",
+      "parameters": [{"$ref": "#/components/parameters/CampaignId"},
+                     {"name": "series", "in": "query", "required": false,
+                      "description": "comma-separated non-numeric metric or series keys to attach to each finished run (e.g. D43_profile,RA_series)",
+                      "schema": {"type": "string"}}],
+      "responses": {"200": {"description": "runs", "content": {"application/json": {"schema": {"type": "object", "properties": {
+                      "campaign_id": {"type": "integer"}, "factors": {"type": "array", "items": {"type": "string"}},
+                      "metric_keys": {"type": "array", "items": {"type": "string"}},
+                      "runs": {"type": "array", "items": {"$ref": "#/components/schemas/CampaignRun"}}}}}}},
+                    "400": {"$ref": "#/components/responses/BadRequest"}, "404": {"$ref": "#/components/responses/NotFound"}}}},
+    "/api/campaigns/{id}/sensitivity": {"get": {"summary": "The sensitivity report (as `campaign report --json`): oat, morris or sobol section and notes",
+      "parameters": [{"$ref": "#/components/parameters/CampaignId"}],
+      "responses": {"200": {"description": "report", "content": {"application/json": {"schema": {"type": "object"}}}},
+                    "400": {"$ref": "#/components/responses/BadRequest"}, "404": {"$ref": "#/components/responses/NotFound"}}}},
+    "/api/campaigns/{id}/results.csv": {"get": {"summary": "One row per point run: point, replicate, hash, status, factor values, numeric metrics (RFC 4180, CRLF)",
+      "parameters": [{"$ref": "#/components/parameters/CampaignId"}],
+      "responses": {"200": {"description": "CSV", "content": {"text/csv": {"schema": {"type": "string"}}}},
+                    "400": {"$ref": "#/components/responses/BadRequest"}, "404": {"$ref": "#/components/responses/NotFound"}}}},
+    "/api/runs/{hash}": {"get": {"summary": "One run: resolved scene, metrics, series",
+      "parameters": [{"$ref": "#/components/parameters/RunHash"}],
+      "responses": {"200": {"description": "run", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Run"}}}},
+                    "400": {"$ref": "#/components/responses/BadRequest"}, "404": {"$ref": "#/components/responses/NotFound"}}}}
+  }
+})JSON";
+
+}  // namespace
+
+json openapi_document(const std::string& version) {
+  static const json doc = json::parse(kDocument);
+  json out = doc;
+  out["info"]["version"] = version;
+  return out;
+}
+
+}  // namespace ss::api

@@ -1,0 +1,158 @@
+#include "api/server.hpp"
+
+#include <arpa/inet.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cstring>
+#include <httplib.h>
+
+namespace ss::api {
+
+namespace {
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+// httplib's own refusals come with an empty body: give them the API's error shape.
+std::pair<std::string, std::string> describe_status(int status, std::size_t max_body) {
+  switch (status) {
+    case 400:
+      return {"bad_request", "the request could not be read (malformed request line, headers "
+                             "or body framing)"};
+    case 404:
+      return {"not_found", "not found"};
+    case 405:
+      return {"method_not_allowed", "method not allowed"};
+    case 413:
+      return {"payload_too_large", "the request body is larger than the limit of " +
+                                       std::to_string(max_body) + " bytes"};
+    case 414:
+      return {"uri_too_long", "the request target is too long"};
+    case 416:
+      return {"range_not_satisfiable", "the requested range is outside the content"};
+    case 431:
+      return {"headers_too_large", "the request headers are too large"};
+    default:
+      return {"http_" + std::to_string(status), "HTTP status " + std::to_string(status)};
+  }
+}
+
+void security_headers(const std::string& path, httplib::Response& res) {
+  res.set_header("X-Content-Type-Options", "nosniff");
+  res.set_header("X-Frame-Options", "DENY");
+  res.set_header("Referrer-Policy", "no-referrer");
+  if (path.rfind("/api/", 0) == 0) {
+    res.set_header("Cache-Control", "no-store");
+  } else {
+    // Plotly injects <style> elements; scripts come only from this server.
+    res.set_header("Content-Security-Policy",
+                   "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
+                   "img-src 'self' data: blob:; connect-src 'self'; object-src 'none'; "
+                   "base-uri 'none'; frame-ancestors 'none'; form-action 'self'");
+    res.set_header("Cache-Control", "no-cache");
+  }
+}
+
+}  // namespace
+
+bool is_loopback(const std::string& address) {
+  if (lower(address) == "localhost" || address == "::1" || address == "[::1]") return true;
+  in_addr v4{};
+  if (::inet_pton(AF_INET, address.c_str(), &v4) == 1)
+    return (ntohl(v4.s_addr) >> 24) == 127;
+  in6_addr v6{};
+  if (::inet_pton(AF_INET6, address.c_str(), &v6) == 1) return IN6_IS_ADDR_LOOPBACK(&v6);
+  return false;
+}
+
+struct Server::Impl {
+  httplib::Server http;
+};
+
+Server::Server(ServerOptions options, Api& api)
+    : impl_(std::make_unique<Impl>()), options_(std::move(options)) {
+  auto& http = impl_->http;
+  http.set_payload_max_length(options_.max_body_bytes);
+  http.set_read_timeout(10);
+  http.set_write_timeout(10);
+  http.set_keep_alive_timeout(5);
+  const std::size_t max_body = options_.max_body_bytes;
+
+  const auto handler = [&api](const httplib::Request& req, httplib::Response& res) {
+    Request r;
+    r.method = req.method;
+    r.path = req.path;
+    r.raw_target = req.target;
+    for (const auto& [k, v] : req.params) r.query.emplace(k, v);
+    for (const auto& [k, v] : req.headers) r.headers.emplace(lower(k), v);  // first one wins
+    r.body = req.body;
+    const Response out = api.handle(r);
+    res.status = out.status;
+    for (const auto& [k, v] : out.headers) res.set_header(k, v);
+    if (out.status != 204) res.set_content(out.body, out.content_type);
+    security_headers(req.path, res);
+  };
+  // Every path, every method: Api does the routing (and answers 404/405 itself).
+  const std::string any = R"([\s\S]*)";
+  http.Get(any, handler);
+  http.Post(any, handler);
+  http.Put(any, handler);
+  http.Patch(any, handler);
+  http.Delete(any, handler);
+  http.Options(any, handler);
+
+  http.set_error_handler(httplib::Server::HandlerWithResponse(
+      [max_body](const httplib::Request& req, httplib::Response& res) {
+    if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;  // Api's own
+    const auto [code, message] = describe_status(res.status, max_body);
+    const Response e = error_response(res.status, code, message);
+    res.set_content(e.body, e.content_type);
+    security_headers(req.path, res);
+    return httplib::Server::HandlerResponse::Handled;
+  }));
+  http.set_exception_handler(
+      [](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
+        std::string what = "unknown error";
+        try {
+          if (ep) std::rethrow_exception(ep);
+        } catch (const std::exception& e) {
+          what = e.what();
+        } catch (...) {
+        }
+        const Response e = error_response(500, "internal_error", what);
+        res.status = 500;
+        res.set_content(e.body, e.content_type);
+        security_headers(req.path, res);
+      });
+}
+
+Server::~Server() = default;
+
+bool Server::bind(std::string& error) {
+  auto& http = impl_->http;
+  errno = 0;
+  bool ok = false;
+  if (options_.port == 0) {
+    port_ = http.bind_to_any_port(options_.bind);
+    ok = port_ > 0;
+  } else {
+    ok = http.bind_to_port(options_.bind, options_.port);
+    port_ = options_.port;
+  }
+  if (!ok) {
+    error = "cannot listen on " + options_.bind + ":" + std::to_string(options_.port) +
+            (errno ? std::string(" (") + std::strerror(errno) + ")" : std::string());
+  }
+  return ok;
+}
+
+void Server::serve() { impl_->http.listen_after_bind(); }
+
+void Server::stop() { impl_->http.stop(); }
+
+}  // namespace ss::api
