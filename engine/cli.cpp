@@ -98,23 +98,35 @@ void progress_bar(const Progress& p) {
 
 int cmd_scene(const std::vector<std::string>& args) {
   std::string preset;
+  bool estimate = false;
   for (size_t i = 0; i < args.size(); ++i) {
     if (args[i] == "--preset" && i + 1 < args.size()) preset = args[++i];
+    else if (args[i] == "--estimate") estimate = true;
     else {
-      std::cerr << "usage: spreadsense scene --preset NAME\n";
+      std::cerr << "usage: spreadsense scene --preset NAME [--estimate]\n";
       return kExitInvalid;
     }
   }
   if (preset.empty()) {
-    std::cerr << "usage: spreadsense scene --preset NAME   (presets:";
+    std::cerr << "usage: spreadsense scene --preset NAME [--estimate]   (presets:";
     for (const auto& n : preset_names()) std::cerr << " " << n;
     std::cerr << ")\n";
     return kExitInvalid;
   }
   try {
     json j = preset_scene(preset);
-    parse_scene(j);  // a preset must always be a valid scene
-    std::cout << j.dump(2) << "\n";
+    auto scene = parse_scene(j);  // a preset must always be a valid scene
+    if (!estimate) {
+      std::cout << j.dump(2) << "\n";
+      return kExitOk;
+    }
+    json e = scene->estimate();
+    if (e.is_null()) {
+      std::cerr << "spreadsense scene: no estimate for preset \"" << preset << "\"\n";
+      return kExitInvalid;
+    }
+    e["preset"] = preset;
+    std::cout << e.dump(2) << "\n";
     return kExitOk;
   } catch (const InputError& e) {
     std::cerr << "spreadsense scene: " << e.what() << "\n";

@@ -186,8 +186,10 @@ void ProgressReporter::update(const std::string& phase, double sim_time, double 
                               int64_t steps_done) {
   if (!opts_.progress) return;
   const double now = wall_clock();
-  if (last_ >= 0 && now - last_ < 0.25 && fraction < 1.0) return;
+  // Throttled, except that a new phase is always reported.
+  if (last_ >= 0 && now - last_ < 0.25 && fraction < 1.0 && phase == last_phase_) return;
   last_ = now;
+  last_phase_ = phase;
   Progress p;
   p.phase = phase;
   p.sim_time_s = sim_time;

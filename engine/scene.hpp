@@ -70,6 +70,9 @@ class Scene {
   virtual Result run(const RunOptions& opts) = 0;
   // Particle and step counts, for estimates (steps may be approximate).
   virtual double estimated_particle_steps() const { return 0; }
+  // What the scene will cost before it runs: particles, steps, dt_s, particle_steps and an
+  // estimated wall time; null where a kind cannot tell.
+  virtual json estimate() const { return nullptr; }
 };
 
 std::unique_ptr<Scene> parse_scene(const json& j);  // throws InputError
@@ -90,6 +93,7 @@ class ProgressReporter {
   const RunOptions& opts_;
   size_t particles_;
   double start_, last_ = -1;
+  std::string last_phase_;
 };
 
 double wall_clock();

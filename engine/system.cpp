@@ -423,6 +423,7 @@ void System::forces(bool kick) {
   tl_max_.assign(static_cast<size_t>(nt), 0.0);
   tl_count_.assign(static_cast<size_t>(nt), 0);
   tl_wall_count_.assign(static_cast<size_t>(nt), 0);
+  tl_wall_force_.assign(static_cast<size_t>(nt) * walls_.size(), Vec3{});
   // The body's loops are work-shared (orphaned `omp for`); with one thread it runs without
   // entering a parallel region at all, which costs futex calls even for a team of one.
   auto body = [&]() {
@@ -525,6 +526,9 @@ void System::forces(bool kick) {
   last_overlap_ = max_ov;
   counts_.pair_contacts = pairs;
   counts_.wall_contacts = walls;
+  wall_force_.assign(walls_.size(), Vec3{});
+  for (int q = 0; q < nt; ++q)
+    for (size_t w = 0; w < walls_.size(); ++w) wall_force_[w] += tl_wall_force_[static_cast<size_t>(q) * walls_.size() + w];
   max_overlap_seen_ = std::max(max_overlap_seen_, last_overlap_);
 }
 
@@ -539,6 +543,7 @@ void System::wall_forces(size_t w, int t) {
   const size_t m = wl.index.size();
   double max_ov = 0;
   size_t contacts = 0;
+  Vec3 on_wall{};
 #pragma omp for schedule(static)
   for (size_t k = 0; k < m; ++k) {
     const size_t i = static_cast<size_t>(wl.index[k]);
@@ -560,9 +565,11 @@ void System::wall_forces(size_t w, int t) {
     p_.fx[i] += res.force.x, p_.fy[i] += res.force.y, p_.fz[i] += res.force.z;
     p_.tx[i] += tq.x, p_.ty[i] += tq.y, p_.tz[i] += tq.z;
     if constexpr (kRolling) p_.roll[i] += cc.mu_ro * res.fn_abs * ri;
+    on_wall -= res.force;
     max_ov = std::max(max_ov, delta / (2.0 * ri));
     ++contacts;
   }
+  tl_wall_force_[static_cast<size_t>(t) * walls_.size() + w] += on_wall;
   tl_max_[static_cast<size_t>(t)] = std::max(tl_max_[static_cast<size_t>(t)], max_ov);
   tl_wall_count_[static_cast<size_t>(t)] += contacts;
 }

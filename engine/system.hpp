@@ -101,6 +101,9 @@ class System {
   double max_overlap_ratio_seen() const { return max_overlap_seen_; }
   double last_max_overlap_ratio() const { return last_overlap_; }
   ContactCounts contact_counts() const { return counts_; }
+  // Force the particles exerted on wall w during the last force evaluation (N), e.g. the
+  // blade force; zero for an inactive wall.
+  Vec3 wall_force(size_t w) const { return w < wall_force_.size() ? wall_force_[w] : Vec3{}; }
   int64_t rebuilds() const { return rebuilds_; }
   const char* kernel_name() const { return kernel_name_; }
 
@@ -162,6 +165,8 @@ class System {
   std::vector<void (System::*)(size_t, int)> wall_kernels_;
   std::vector<double> tl_max_, tl_disp_;  // per-thread partial results of parallel loops
   std::vector<size_t> tl_count_, tl_wall_count_;
+  std::vector<Vec3> tl_wall_force_;  // [thread * walls + wall]
+  std::vector<Vec3> wall_force_;
   const char* kernel_name_ = "";
 
   std::vector<uint8_t> kinematic_;

@@ -59,102 +59,7 @@ ParticleView view_of(const ParticleStore& p) {
           p.vy.data(), p.vz.data(), p.wx.data(), p.wy.data(), p.wz.data()};
 }
 
-// Distance from p to the surface of the box and the unit normal from p into it (negative
-// distance for a centre inside: out through the nearest face). Same closest-point rule as the
-// System's wall contacts, so the probe below sees the contacts the System computed.
-double box_distance(const Vec3& lo, const Vec3& hi, const Vec3& p, Vec3& n) {
-  const Vec3 c{std::clamp(p.x, lo.x, hi.x), std::clamp(p.y, lo.y, hi.y),
-               std::clamp(p.z, lo.z, hi.z)};
-  const Vec3 d = c - p;
-  const double d2 = dot(d, d);
-  if (d2 > 0) {
-    const double dist = std::sqrt(d2);
-    n = d * (1.0 / dist);
-    return dist;
-  }
-  const double depth[6] = {p.x - lo.x, hi.x - p.x, p.y - lo.y, hi.y - p.y, p.z - lo.z, hi.z - p.z};
-  int best = 0;
-  for (int k = 1; k < 6; ++k)
-    if (depth[k] < depth[best]) best = k;
-  const double s = (best % 2 == 0) ? 1.0 : -1.0;
-  n = best / 2 == 0 ? Vec3{s, 0, 0} : best / 2 == 1 ? Vec3{0, s, 0} : Vec3{0, 0, s};
-  return -depth[best];
-}
 
-// Force on the blade, re-evaluated from the po/bl contacts after each step because the System
-// does not expose per-wall forces. It keeps its own tangential springs (by particle id) and
-// uses the half-step velocities the System's force pass saw (v - dt/2 F/m), so it follows the
-// System's contacts up to rounding; only particles whose spin the rolling limiter arrested in
-// that step are seen with w = 0 instead of their pre-limit spin.
-class BladeForceProbe {
- public:
-  BladeForceProbe(const ContactConstants& cc, size_t max_id) : cc_(cc), xi_(max_id + 1) {}
-
-  void invalidate() { next_rebuild_ = 0; }
-
-  Vec3 evaluate(const System& sys, const BoxWall& blade) {
-    const ParticleStore& p = sys.particles();
-    const double dt = sys.dt(), h = 0.5 * dt;
-    if (sys.steps() >= next_rebuild_) rebuild(sys, blade);
-    Vec3 total{};
-    for (int32_t ii : cand_) {
-      const size_t i = static_cast<size_t>(ii);
-      Vec3& xi = xi_[static_cast<size_t>(p.id[i])];
-      Vec3 n;
-      const double dist = box_distance(blade.lo, blade.hi, {p.x[i], p.y[i], p.z[i]}, n);
-      if (dist >= p.r[i]) {
-        xi = Vec3{};
-        continue;
-      }
-      const Vec3 v{p.vx[i] - h * p.fx[i] * p.inv_m[i], p.vy[i] - h * p.fy[i] * p.inv_m[i],
-                   p.vz[i] - h * p.fz[i] * p.inv_m[i]};
-      const Vec3 w{p.wx[i] - h * p.tx[i] * p.inv_I[i], p.wy[i] - h * p.ty[i] * p.inv_I[i],
-                   p.wz[i] - h * p.tz[i] * p.inv_I[i]};
-      const Vec3 vrel = v + cross(w * dist, n) - blade.velocity;
-      const ContactResult res =
-          cc_.adhesive()
-              ? contact_force<true>(cc_, n, p.r[i] - dist, p.r[i], p.m[i], vrel, xi, dt)
-              : contact_force<false>(cc_, n, p.r[i] - dist, p.r[i], p.m[i], vrel, xi, dt);
-      total -= res.force;  // Newton's third law: minus the force on the particle
-    }
-    return total;
-  }
-
- private:
-  // Candidates: particles that can reach the blade before the next rebuild (relative speed
-  // bounded by the fastest particle plus the blade).
-  void rebuild(const System& sys, const BoxWall& blade) {
-    constexpr int64_t kEvery = 20;
-    const ParticleStore& p = sys.particles();
-    double v2 = 0;
-    for (size_t i = 0; i < p.size(); ++i)
-      v2 = std::max(v2, p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
-    const double margin =
-        2.0 * (std::sqrt(v2) + norm(blade.velocity)) * static_cast<double>(kEvery) * sys.dt() +
-        1e-9;
-    std::vector<int32_t> fresh;
-    for (size_t i = 0; i < p.size(); ++i) {
-      Vec3 n;
-      if (box_distance(blade.lo, blade.hi, {p.x[i], p.y[i], p.z[i]}, n) < p.r[i] + margin)
-        fresh.push_back(static_cast<int32_t>(i));
-    }
-    // Springs of particles outside the candidate set end (they are not touching). By id over
-    // all particles, since removals may have renumbered the old candidates.
-    std::vector<char> keep(xi_.size(), 0);
-    for (int32_t i : fresh) keep[static_cast<size_t>(p.id[static_cast<size_t>(i)])] = 1;
-    for (size_t i = 0; i < p.size(); ++i) {
-      const size_t id = static_cast<size_t>(p.id[i]);
-      if (!keep[id]) xi_[id] = Vec3{};
-    }
-    cand_ = std::move(fresh);
-    next_rebuild_ = sys.steps() + kEvery;
-  }
-
-  ContactConstants cc_;
-  std::vector<Vec3> xi_;  // by particle id
-  std::vector<int32_t> cand_;
-  int64_t next_rebuild_ = 0;
-};
 
 // Scene keys of the powder distribution, in um inside the SizeDistribution: errors from it name
 // "powder.D10"; map them to the scene's key names.
@@ -307,6 +212,8 @@ Result SpreadingScene::run(const RunOptions& opts) {
   blade.hi = {feed.lo.x + P.blade_thickness, kWallSpanY, H + std::max(5e-3, 20.0 * (gen_top - H))};
   blade.active = false;
   const size_t blade_w = sys.add_wall(blade);
+  // Replicates from the same initial state: same positions, a tiny seeded velocity nudge.
+  perturb_velocities(sys, c_.seed, c_.replicate, 1e-4);
   sys.set_dt(resolve_dt(c_, sys));
   sys.initialize();
   const double dt = sys.dt();
@@ -323,7 +230,6 @@ Result SpreadingScene::run(const RunOptions& opts) {
   int64_t done = 0;
   double particle_steps = 0;
   size_t removed = 0;
-  std::optional<BladeForceProbe> probe;
   const double removal_x = P.spreading_length + d_max, removal_z = -d_max;
 
   auto remove_escaped = [&] {
@@ -334,7 +240,6 @@ Result SpreadingScene::run(const RunOptions& opts) {
     if (out.empty()) return;
     sys.remove_particles(out);
     removed += out.size();
-    if (probe) probe->invalidate();
   };
   // Advances up to n steps; false once the run must stop (unstable or cancelled).
   auto advance = [&](int64_t n, const char* phase) {
@@ -392,10 +297,6 @@ Result SpreadingScene::run(const RunOptions& opts) {
     b.velocity = {P.blade_speed, 0, 0};
     b.active = true;
   }
-  if (P.record_blade_force)
-    probe.emplace(ContactConstants::make(c_.material, c_.material,
-                                         c_.contact[static_cast<int>(ContactType::PoBl)]),
-                  generated);
 
   // Sampling plans: blade front positions at which the heap is measured.
   std::vector<double> ra_targets, sl_targets;
@@ -444,8 +345,8 @@ Result SpreadingScene::run(const RunOptions& opts) {
     if (sys.status() != RunStatus::Ok) break;
     const BoxWall& b = sys.walls()[blade_w];
     const double front = b.hi.x;
-    if (probe) {
-      const Vec3 f = probe->evaluate(sys, b);
+    if (P.record_blade_force) {
+      const Vec3 f = sys.wall_force(blade_w);
       const double fa = norm(f);
       bf_max = std::max(bf_max, fa);
       bf_sum += fa, ++bf_n;

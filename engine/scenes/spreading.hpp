@@ -52,7 +52,7 @@ class SpreadingScene : public Scene {
   // {particles, dt_s, steps: {release_rest, spreading, settle, total}, particle_steps,
   //  simulated_time_s}; dt from the smallest diameter the distribution can draw, the rest at
   // its full length (an early end through rest_ke_threshold_J only shortens the run).
-  json estimate() const;
+  json estimate() const override;
 
   const CommonScene& common() const { return c_; }
   const SpreadingParams& params() const { return p_; }

@@ -138,11 +138,12 @@ def sorted_copy(src, dst, cell):
 
 # ---------------------------------------------------------------- running programs
 
-def run_timed(argv, cwd, stdout_path):
+def run_timed(argv, cwd, stdout_path, extra_env=None):
     """Runs argv (a list, no shell); returns (rc, wall seconds, child CPU seconds)."""
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.monotonic()
-    env = dict(os.environ, OMP_NUM_THREADS="1")
+    # Ours sets its team size itself (--threads); this keeps the peers on one thread.
+    env = dict(os.environ, OMP_NUM_THREADS="1", **(extra_env or {}))
     with open(stdout_path, "w") as out:
         rc = subprocess.call(argv, cwd=cwd, stdout=out, stderr=subprocess.STDOUT, env=env)
     wall = time.monotonic() - t0
@@ -160,8 +161,8 @@ def contact_params(full):
 class Bench:
     def __init__(self, args):
         self.args = args
-        self.exe = args.spreadsense
-        self.work = args.work
+        self.exe = os.path.abspath(args.spreadsense)
+        self.work = os.path.abspath(args.work)
         os.makedirs(self.work, exist_ok=True)
         self.preset = json.loads(subprocess.check_output([self.exe, "scene", "--preset", "packing"]))
         self.lmp = shutil.which("lmp") if not args.no_peers else None
@@ -179,7 +180,7 @@ class Bench:
         s.update(kw)
         return s
 
-    def run_ours(self, scene, threads, tag, prefix=()):
+    def run_ours(self, scene, threads, tag, prefix=(), extra_env=None):
         self.counter += 1
         d = os.path.join(self.runs_dir, "%03d_%s" % (self.counter, tag))
         os.makedirs(d, exist_ok=True)
@@ -187,7 +188,7 @@ class Bench:
         with open(sp, "w") as f:
             json.dump(scene, f, indent=1)
         rc, wall, cpu = run_timed(list(prefix) + [self.exe, "sim", sp, "--out", d, "--threads", str(threads),
-                                                  "--quiet"], d, os.path.join(d, "stdout.txt"))
+                                                  "--quiet"], d, os.path.join(d, "stdout.txt"), extra_env)
         res_path = os.path.join(d, "result.json")
         if rc != 0 or not os.path.exists(res_path):
             raise RuntimeError("spreadsense failed (rc %d), see %s" % (rc, d))
@@ -435,15 +436,21 @@ def benchmark(args):
     out["comparisons"] = comp
 
     if not args.smoke:
-        # Thread scaling (full model, the spreading scenes' configuration).
-        t1, t2 = [], []
+        # Thread scaling (full model, the spreading scenes' configuration): as a user runs it
+        # (libgomp's default wait policy: threads spin at barriers), and with
+        # OMP_WAIT_POLICY=passive (threads sleep at once), which matters on a loaded machine.
+        t1, t2, t2p = [], [], []
         for rep in range(reps):
             log("threads: repeat %d/%d" % (rep + 1, reps))
             t1.append(b.run_ours(b.bed_scene(main_data, steps, True), 1, "full_t1"))
             t2.append(b.run_ours(b.bed_scene(main_data, steps, True), 2, "full_t2"))
+            t2p.append(b.run_ours(b.bed_scene(main_data, steps, True), 2, "full_t2_passive",
+                                  extra_env={"OMP_WAIT_POLICY": "passive"}))
         out["threads"] = {"model": "full", "t1": {"median_particle_steps_per_s": med(t1), "runs": t1},
                           "t2": {"median_particle_steps_per_s": med(t2), "runs": t2},
-                          "speedup_2_vs_1": med(t2) / med(t1)}
+                          "t2_passive_wait": {"median_particle_steps_per_s": med(t2p), "runs": t2p},
+                          "speedup_2_vs_1": med(t2) / med(t1),
+                          "speedup_2_vs_1_passive_wait": med(t2p) / med(t1)}
         # Specialised kernel against the general one, adhesion and rolling off.
         ka, kg = [], []
         for rep in range(reps):
@@ -612,6 +619,8 @@ def print_table(o, peers):
         p("threads (full model): 1 thread %s, 2 threads %s p-st/s, speed-up %.2f (target 1.7)"
           % (fmt(t["t1"]["median_particle_steps_per_s"]), fmt(t["t2"]["median_particle_steps_per_s"]),
              t["speedup_2_vs_1"]))
+        p("  with OMP_WAIT_POLICY=passive: 2 threads %s p-st/s, speed-up %.2f"
+          % (fmt(t["t2_passive_wait"]["median_particle_steps_per_s"]), t["speedup_2_vs_1_passive_wait"]))
     if "kernel" in o:
         k = o["kernel"]
         p("kernel (Hertz-Mindlin): specialised %s, general %s p-st/s, ratio %.2f (target 1.3)"

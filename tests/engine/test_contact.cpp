@@ -182,3 +182,24 @@ TEST(Energy, FrictionlessElasticSystemConservesEnergy) {
   EXPECT_LT(drift, 1e-4);
   EXPECT_GT(contacts_seen, 1000u);  // the test does exercise contacts
 }
+
+TEST(Walls, ForceOnAWallBalancesTheWeightOfARestingSphere) {
+  // A sphere resting on the plate at its Hertz static overlap pushes on it with its weight.
+  SystemConfig cfg;
+  for (auto& c : cfg.contact) c = {0.0, 0.7, 0.0, 0.6};
+  System sys(cfg);
+  const double R = 10e-6;
+  sys.add_particle(R, {0, 0, R});
+  BoxWall plate;
+  plate.lo = {-1, -1, -1e-3};
+  plate.hi = {1, 1, 0};
+  sys.add_wall(plate);
+  const double m = sys.particles().m[0], Es = effective_modulus(Material{}, Material{});
+  const double delta = std::pow(m * 9.81 / (4.0 / 3.0 * Es * std::sqrt(R)), 2.0 / 3.0);
+  sys.particles().z[0] = R - delta;
+  sys.set_dt(0.1 * sys.rayleigh_dt());
+  sys.initialize();
+  sys.run(100);
+  EXPECT_NEAR(sys.wall_force(0).z, -m * 9.81, 1e-6 * m * 9.81);
+  EXPECT_NEAR(sys.wall_force(0).x, 0.0, 1e-12 * m * 9.81);
+}
