@@ -122,10 +122,11 @@ json function_campaign(const std::string& name, const json& factors, const json&
           {"limits", {{"max_runs", 5000}, {"run_timeout_s", 60}}}};
 }
 
-// pull_off at its preset takes about 2 s: long enough to kill, short enough for a unit test.
+// pull_off pulled 100x slower than its preset takes about 2 s (1.6e7 steps of a two-particle
+// system): long enough to kill, short enough for a unit test.
 json pull_off_campaign(const std::string& name, const json& levels) {
   return {{"name", name},
-          {"base", {{"preset", "pull_off"}}},
+          {"base", {{"preset", "pull_off"}, {"overrides", {{"pull_velocity_m_s", 1e-8}}}}},
           {"factors", {{{"param", "restitution"}, {"contact", "po/po"}, {"levels", levels}}}},
           {"design", {{"type", "oat"}}}};
 }
