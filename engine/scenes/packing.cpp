@@ -8,6 +8,7 @@
 #include "engine/generation.hpp"
 #include "engine/scene.hpp"
 #include "engine/scenes/common_presets.hpp"
+#include "engine/lammps_data.hpp"
 #include "engine/scenes/packing_state.hpp"
 
 namespace ss {
@@ -23,6 +24,7 @@ struct PackingScene : Scene {
   double settle_time = 0;
   double ke_threshold = 0;  // J per particle; 0: run the full settle time
   std::string initial_state;
+  Vec3 box_lo;  // lower corner of the box (the data file's, with an initial state)
   double skin = 0;
 
   double estimated_particle_steps() const override {
@@ -32,8 +34,8 @@ struct PackingScene : Scene {
   Result run(const RunOptions& opts) override {
     SystemConfig cfg = make_config(c, opts.threads);
     cfg.domain.periodic = periodic;
-    cfg.domain.lo = {0, 0, 0};
-    cfg.domain.hi = {box.x, box.y, box.z};
+    cfg.domain.lo = {box_lo.x, box_lo.y, box_lo.z};
+    cfg.domain.hi = {box_lo.x + box.x, box_lo.y + box.y, box_lo.z + box.z};
     cfg.skin = skin;
     System sys(cfg);
     if (!initial_state.empty()) {
@@ -162,7 +164,22 @@ std::unique_ptr<Scene> parse_packing(ObjectReader& r) {
   s->ke_threshold = r.number_or("ke_threshold_J", 0.0, 0.0, 1.0);
   s->skin = r.number_or("skin_um", 0.0, 0.0, 1e4) * 1e-6;
   r.finish();
-  if (!s->initial_state.empty()) validate_packing_state_path(s->initial_state);
+  if (!s->initial_state.empty()) {
+    // The periodic box must be the one the state was written in: a mismatch would make
+    // particles overlap across the boundary at the first step.
+    const LammpsBox fb = read_packing_state_box(s->initial_state);
+    const double lo[2] = {fb.xlo, fb.ylo}, len[2] = {fb.xhi - fb.xlo, fb.yhi - fb.ylo};
+    const double want[2] = {s->box.x, s->box.y};
+    for (int a = 0; a < 2; ++a) {
+      if (!s->periodic[static_cast<size_t>(a)]) continue;
+      if (std::fabs(want[a] - len[a]) > 1e-6 * len[a])
+        throw InputError("box_um[" + std::to_string(a) + "]",
+                         "periodic length " + format_number(want[a] * 1e6) +
+                             " um differs from the initial state's box (" +
+                             format_number(len[a] * 1e6) + " um in " + s->initial_state + ")");
+    }
+    s->box_lo = {lo[0], lo[1], 0.0};
+  }
   return s;
 }
 

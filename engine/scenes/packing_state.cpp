@@ -8,9 +8,10 @@
 
 namespace ss {
 
-void validate_packing_state_path(const std::string& path) {
+LammpsBox read_packing_state_box(const std::string& path) {
   std::ifstream f(path);
   if (!f) throw InputError("initial_state.lammps_data", "cannot open \"" + path + "\"");
+  return read_lammps_data(path).box;
 }
 
 void load_packing_state(const std::string& path, System& sys, double scene_rho) {

@@ -10,7 +10,8 @@ namespace ss {
 // from its own density in the file.
 void load_packing_state(const std::string& path, System& sys, double scene_rho);
 void save_packing_state(const std::string& path, const System& sys);
-// Refuses a missing or unreadable file at parse time, before anything runs.
-void validate_packing_state_path(const std::string& path);
+// Reads and checks the file at parse time (before anything runs) and returns its box.
+struct LammpsBox;
+LammpsBox read_packing_state_box(const std::string& path);
 
 }  // namespace ss

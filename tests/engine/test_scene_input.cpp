@@ -88,3 +88,30 @@ TEST(SceneInput, SurfaceEnergyIsScaledWithModulus) {
   const double expected = 1.5 * M_PI * 0.5e-3 * std::pow(0.1, 0.4) * 5e-6;
   EXPECT_NEAR(r.metrics["pull_off_force_N"].get<double>(), expected, 0.01 * expected);
 }
+
+#include <unistd.h>
+
+#include "engine/lammps_data.hpp"
+
+TEST(SceneInput, InitialStateBoxMustMatchThePeriodicBox) {
+  // A 100 x 100 um periodic state: the scene must state the same periodic lengths.
+  LammpsSphereData d;
+  d.resize(1);
+  d.id[0] = 1, d.type[0] = 1, d.diameter[0] = 20e-6, d.density[0] = 7900;
+  d.x[0] = 50e-6, d.y[0] = 50e-6, d.z[0] = 10e-6;
+  d.box = {0, 100e-6, 0, 100e-6, 0, 100e-6};
+  const std::string path = "/tmp/ss_state_" + std::to_string(::getpid()) + ".data";
+  write_lammps_data(path, d);
+  json s = preset_scene("packing");
+  s.erase("particles");
+  s.erase("diameter_um");
+  s["initial_state"] = {{"lammps_data", path}};
+  s["steps"] = 10;
+  s["box_um"] = {100.0, 100.0, 100.0};
+  EXPECT_EQ(error_of(s), "");
+  s["box_um"] = {150.0, 100.0, 100.0};
+  EXPECT_NE(error_of(s).find("box_um[0]: periodic length 150 um differs"), std::string::npos) << error_of(s);
+  s["initial_state"] = {{"lammps_data", path + ".missing"}};
+  EXPECT_NE(error_of(s).find("initial_state.lammps_data: cannot open"), std::string::npos);
+  std::remove(path.c_str());
+}
