@@ -19,3 +19,18 @@ if(NOT SS_ENGINE_ONLY)
     endif()
   endforeach()
 endif()
+
+# The dashboard in headless chromium (tests/browser/run.sh); scripts/setup.sh installs chromium,
+# node and the npm packages, so it always runs.
+if(NOT SS_ENGINE_ONLY)
+  add_test(NAME browser_dashboard
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/browser/run.sh $<TARGET_FILE:spreadsense>
+                   ${PROJECT_BINARY_DIR}/screenshots)
+  set_tests_properties(browser_dashboard PROPERTIES TIMEOUT 600)
+endif()
+
+# The peer benchmark's pipeline, at toy size (no timing assertions): pour, data file, our
+# runs, and LAMMPS/LIGGGHTS runs where those are installed (experiments/bench/run.sh installs them).
+add_test(NAME bench_smoke COMMAND bash ${PROJECT_SOURCE_DIR}/experiments/bench/smoke.sh)
+set_tests_properties(bench_smoke PROPERTIES TIMEOUT 600
+  ENVIRONMENT "SPREADSENSE_NO_BUILD=1;SPREADSENSE_BUILD_DIR=${PROJECT_BINARY_DIR}")
