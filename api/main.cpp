@@ -16,6 +16,8 @@ void usage() {
                "  worker --job FILE --out DIR [--threads N]\n"
                "                                   run one resolved scene for the orchestrator:\n"
                "                                   JSON-lines progress, SIGTERM cancels\n"
+               "  analyze STATE.data --scene SCENE.json --out DIR\n"
+               "                                   bed metrics of a LAMMPS data file for a spreading scene\n"
                "  campaign run|status|report|cancel --db PATH ...\n"
                "                                   sensitivity campaigns (campaign --help)\n"
                "  serve [--db PATH] [--port 8080] [--bind 127.0.0.1] [--workers N] [--token T]\n"
@@ -34,6 +36,7 @@ int main(int argc, char** argv) {
   if (cmd == "scene") return ss::cmd_scene(args);
   if (cmd == "sim") return ss::cmd_sim(args);
   if (cmd == "worker") return ss::cmd_worker(args);
+  if (cmd == "analyze") return ss::cmd_analyze(args);
   if (cmd == "campaign") return ss::cmd_campaign(args);
   if (cmd == "serve") return ss::cmd_serve(args);
   if (cmd == "--help" || cmd == "-h" || cmd == "help") {

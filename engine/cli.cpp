@@ -13,7 +13,9 @@
 #include <iostream>
 #include <sstream>
 
+#include "engine/lammps_data.hpp"
 #include "engine/scene.hpp"
+#include "engine/scenes/spreading.hpp"
 
 namespace ss {
 
@@ -256,6 +258,45 @@ int cmd_worker(const std::vector<std::string>& args) {
     return kExitInvalid;
   } catch (const std::exception& e) {
     std::cerr << "spreadsense worker: failed: " << e.what() << "\n";
+    return kExitFailure;
+  }
+}
+
+int cmd_analyze(const std::vector<std::string>& args) {
+  std::string state, scene_path, out_dir;
+  for (size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--scene" && i + 1 < args.size()) scene_path = args[++i];
+    else if (args[i] == "--out" && i + 1 < args.size()) out_dir = args[++i];
+    else if (!args[i].empty() && args[i][0] != '-' && state.empty()) state = args[i];
+    else {
+      state.clear();
+      break;
+    }
+  }
+  if (state.empty() || scene_path.empty() || out_dir.empty()) {
+    std::cerr << "usage: spreadsense analyze STATE.data --scene SCENE.json --out DIR\n";
+    return kExitInvalid;
+  }
+  try {
+    auto scene = parse_scene(parse_json_text(read_text_file(scene_path, "scene"), scene_path));
+    const auto* sp = dynamic_cast<const SpreadingScene*>(scene.get());
+    if (!sp) throw InputError("scene.kind", "analyze needs a \"spreading\" scene (its geometry defines the bed)");
+    const LammpsSphereData d = read_lammps_data(state);
+    std::vector<double> r(d.size());
+    for (size_t i = 0; i < d.size(); ++i) r[i] = 0.5 * d.diameter[i];
+    json result = {{"status", "ok"}, {"reason", ""}, {"metrics", sp->analyze_state(d.x, d.y, d.z, r)},
+                   {"series", json::object()}, {"state", state}};
+    make_dirs(out_dir);
+    write_file_atomic(out_dir + "/result.json", result.dump(2) + "\n");
+    json summary = result["metrics"];
+    summary.erase("H_map_um"), summary.erase("phi_map");
+    std::cout << summary.dump(2) << "\n";
+    return kExitOk;
+  } catch (const InputError& e) {
+    std::cerr << "spreadsense analyze: invalid input: " << e.what() << "\n";
+    return kExitInvalid;
+  } catch (const std::exception& e) {
+    std::cerr << "spreadsense analyze: failed: " << e.what() << "\n";
     return kExitFailure;
   }
 }

@@ -20,6 +20,9 @@ int cmd_sim(const std::vector<std::string>& args);
 // `worker --job FILE --out DIR`: one resolved scene, progress as JSON lines on stdout,
 // DIR/result.json written atomically, SIGTERM stops at the next step boundary.
 int cmd_worker(const std::vector<std::string>& args);
+// `analyze STATE --scene SCENE.json --out DIR`: bed metrics of a LAMMPS data file (from this
+// engine or any other DEM code) for a spreading scene's geometry; DIR/result.json.
+int cmd_analyze(const std::vector<std::string>& args);
 
 // Reads a JSON file; InputError naming the file on failure.
 std::string read_text_file(const std::string& path, const std::string& field);

@@ -152,6 +152,35 @@ double SpreadingScene::estimated_particle_steps() const {
   return estimate()["particle_steps"].get<double>();
 }
 
+json SpreadingScene::analyze_state(const std::vector<double>& x, const std::vector<double>& y,
+                                   const std::vector<double>& z, const std::vector<double>& r) const {
+  const SpreadingParams& P = p_;
+  Rng rng(c_.seed);  // the same draw as run()'s generation
+  std::vector<double> radii = powder_.sample(rng, static_cast<size_t>(P.particles));
+  for (double& v : radii) v *= 0.5e-6;
+  std::sort(radii.begin(), radii.end(), std::greater<>());  // run()'s order: the same sums
+  const double d43_powder = analysis::d43_of_radii(radii);
+  std::vector<double> bx, by, bz, br;
+  for (size_t i = 0; i < x.size(); ++i) {
+    if (x[i] < 0 || x[i] > P.spreading_length || z[i] < 0) continue;
+    // Periodic in y: bring every centre into [0, W).
+    bx.push_back(x[i]), by.push_back(y[i] - P.width * std::floor(y[i] / P.width));
+    bz.push_back(z[i]), br.push_back(r[i]);
+  }
+  const analysis::ParticleView v{bx.data(), by.data(), bz.data(), br.data(), bx.size()};
+  analysis::BedRegion reg;
+  reg.x0 = P.blind_length;
+  reg.x1 = P.blind_length + P.analysis_length;
+  reg.width = P.width;
+  reg.margin = kBedMargin;
+  reg.box = kBedBox;
+  json m = analysis::compute_bed_metrics(v, reg).to_json();
+  m.update(analysis::compute_d43_profile(v, 0.0, P.spreading_length, kD43Box, d43_powder).to_json());
+  m["particles_in_state"] = x.size();
+  m["particles_deposited"] = bx.size();
+  return m;
+}
+
 Result SpreadingScene::run(const RunOptions& opts) {
   const double wall0 = wall_clock();
   const SpreadingParams& P = p_;

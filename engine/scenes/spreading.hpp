@@ -54,6 +54,12 @@ class SpreadingScene : public Scene {
   // its full length (an early end through rest_ke_threshold_J only shortens the run).
   json estimate() const override;
 
+  // Bed metrics (height/density grid, D43 profile) of a final particle state from any DEM
+  // code, for this scene's geometry. Bed particles: centre over the building plate, z >= 0.
+  // d43_rel is relative to the D43 of the powder this scene generates from its seed.
+  json analyze_state(const std::vector<double>& x, const std::vector<double>& y,
+                     const std::vector<double>& z, const std::vector<double>& r) const;
+
   const CommonScene& common() const { return c_; }
   const SpreadingParams& params() const { return p_; }
 
