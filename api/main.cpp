@@ -5,6 +5,7 @@
 
 #include "api/cli_serve.hpp"
 #include "engine/cli.hpp"
+#include "orchestrator/cli_calibrate.hpp"
 #include "orchestrator/cli_campaign.hpp"
 
 namespace {
@@ -20,6 +21,8 @@ void usage() {
                "                                   bed metrics of a LAMMPS data file for a spreading scene\n"
                "  campaign run|status|report|cancel --db PATH ...\n"
                "                                   sensitivity campaigns (campaign --help)\n"
+               "  calibrate FILE --db PATH [--workers N] [--json]\n"
+               "                                   fit free parameters to targets (calibrate --help)\n"
                "  serve [--db PATH] [--port 8080] [--bind 127.0.0.1] [--workers N] [--token T]\n"
                "                                   REST API, dashboard and scheduler (serve --help)\n"
                "exit codes: 0 ok, 1 failure, 2 invalid input, 3 unstable, 4 cancelled\n";
@@ -38,6 +41,7 @@ int main(int argc, char** argv) {
   if (cmd == "worker") return ss::cmd_worker(args);
   if (cmd == "analyze") return ss::cmd_analyze(args);
   if (cmd == "campaign") return ss::cmd_campaign(args);
+  if (cmd == "calibrate") return ss::cmd_calibrate(args);
   if (cmd == "serve") return ss::cmd_serve(args);
   if (cmd == "--help" || cmd == "-h" || cmd == "help") {
     usage();

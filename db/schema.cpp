@@ -73,8 +73,39 @@ CREATE TABLE events (
 CREATE INDEX events_by_campaign ON events (campaign_id, id);
 )sql";
 
+// Version 2. A calibration fits free parameters to targets; its runs are the links of one
+// campaign (campaign_id), so they share the runs table, its dedupe and the scheduler. Each
+// evaluated point is kept in order (seq) so a fit can be watched while it runs.
+constexpr const char* kSchemaV2 = R"sql(
+CREATE TABLE calibrations (
+  id          INTEGER PRIMARY KEY AUTOINCREMENT,  -- never reused: ids end up in URLs
+  name        TEXT NOT NULL,
+  spec_json   TEXT NOT NULL CONSTRAINT calibration_spec_is_json CHECK (json_valid(spec_json)),
+  status      TEXT NOT NULL DEFAULT 'queued' CONSTRAINT calibration_status_known
+                CHECK (status IN ('queued', 'running', 'done', 'failed', 'cancelled')),
+  campaign_id INTEGER REFERENCES campaigns (id) ON DELETE SET NULL,
+  result_json TEXT CONSTRAINT calibration_result_is_json
+                CHECK (result_json IS NULL OR json_valid(result_json)),
+  reason      TEXT NOT NULL DEFAULT '',
+  created_at  REAL NOT NULL,
+  updated_at  REAL NOT NULL
+);
+
+CREATE TABLE calibration_evaluations (
+  calibration_id INTEGER NOT NULL REFERENCES calibrations (id) ON DELETE CASCADE,
+  seq            INTEGER NOT NULL CHECK (seq >= 0),
+  phase          TEXT NOT NULL,
+  params_json    TEXT NOT NULL CONSTRAINT evaluation_params_are_json CHECK (json_valid(params_json)),
+  outputs_json   TEXT NOT NULL CONSTRAINT evaluation_outputs_are_json
+                   CHECK (json_valid(outputs_json)),
+  misfit         REAL,  -- NULL where a run failed
+  PRIMARY KEY (calibration_id, seq)
+) WITHOUT ROWID;
+)sql";
+
 constexpr std::array kMigrations = {
     Migration{1, kSchemaV1},
+    Migration{2, kSchemaV2},
 };
 
 }  // namespace

@@ -192,16 +192,65 @@ int Store::schema_version() { return latest_schema_version(); }
 
 // ---------------------------------------------------------------- campaigns
 
+// Inserts the points' new runs and links them to the campaign; the caller holds a transaction.
+void Store::insert_points(std::int64_t id, const std::vector<PointRun>& points) {
+  // Checked here as well as by the schema, for a message that names the point.
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (!is_lowercase_hex(points[i].run_hash)) {
+      throw DbError("point " + std::to_string(i) + ": run_hash '" + points[i].run_hash +
+                    "' is not a lowercase hex string of 1 to 128 characters");
+    }
+  }
+  auto insert_run = conn_.prepare(
+      "INSERT INTO runs (hash, scene_json, seed, status, attempts) VALUES (?, ?, ?, 'queued', 0) "
+      "ON CONFLICT (hash) DO NOTHING");
+  auto find_run = conn_.prepare("SELECT scene_json, seed, status FROM runs WHERE hash = ?");
+  auto revive_run = conn_.prepare(
+      "UPDATE runs SET status = 'queued', attempts = 0, worker_pid = NULL, started_at = NULL, "
+      "ended_at = NULL, reason = '', wall_time_s = NULL WHERE hash = ? AND status = 'cancelled'");
+  auto insert_link = conn_.prepare(
+      "INSERT INTO campaign_runs (campaign_id, point_index, replicate_kind, replicate_index, "
+      "factors_json, run_hash) VALUES (?, ?, ?, ?, ?, ?)");
+
+  for (size_t i = 0; i < points.size(); ++i) {
+    const PointRun& p = points[i];
+    try {
+      insert_run.bind_all(p.run_hash, p.scene_json, p.seed).run();
+      const bool is_new = conn_.changes() == 1;
+      insert_run.reset();
+      if (!is_new) {
+        // Known hash: reuse the run, after checking it is the same run.
+        find_run.bind_all(p.run_hash);
+        find_run.step();
+        const bool same = same_json(find_run.text_at(0), p.scene_json) &&
+                          static_cast<std::uint64_t>(find_run.int64_at(1)) == p.seed;
+        const auto status = parse_run_status(find_run.text_at(2));
+        find_run.reset();
+        if (!same) {
+          throw DbError("run " + p.run_hash +
+                        " is already stored with a different scene or seed (hash collision "
+                        "or a hash not computed from the resolved scene)");
+        }
+        if (status == RunStatus::cancelled) revive_run.bind_all(p.run_hash).run();
+        revive_run.reset();
+      }
+      insert_link
+          .bind_all(id, p.point_index, p.replicate_kind, p.replicate_index, p.factors_json,
+                    p.run_hash)
+          .run();
+      insert_link.reset();
+    } catch (const DbError& e) {
+      throw DbError("point " + std::to_string(i) + " (point_index " +
+                        std::to_string(p.point_index) + ", replicate " + p.replicate_kind + " " +
+                        std::to_string(p.replicate_index) + "): " + e.what(),
+                    e.code());
+    }
+  }
+}
+
 std::int64_t Store::create_campaign(std::string_view name, std::string_view spec_json,
                                     const std::vector<PointRun>& points) {
   return guarded(mutex_, "create_campaign", [&] {
-    // Checked here as well as by the schema, for a message that names the point.
-    for (size_t i = 0; i < points.size(); ++i) {
-      if (!is_lowercase_hex(points[i].run_hash)) {
-        throw DbError("point " + std::to_string(i) + ": run_hash '" + points[i].run_hash +
-                      "' is not a lowercase hex string of 1 to 128 characters");
-      }
-    }
     Transaction tx(conn_);
     const double now = now_unix();
     auto insert_campaign = conn_.prepare(
@@ -209,54 +258,21 @@ std::int64_t Store::create_campaign(std::string_view name, std::string_view spec
         "VALUES (?, ?, 'queued', ?, ?)");
     insert_campaign.bind_all(name, spec_json, now, now).run();
     const std::int64_t id = conn_.last_insert_rowid();
-
-    auto insert_run = conn_.prepare(
-        "INSERT INTO runs (hash, scene_json, seed, status, attempts) VALUES (?, ?, ?, 'queued', 0) "
-        "ON CONFLICT (hash) DO NOTHING");
-    auto find_run = conn_.prepare("SELECT scene_json, seed, status FROM runs WHERE hash = ?");
-    auto revive_run = conn_.prepare(
-        "UPDATE runs SET status = 'queued', attempts = 0, worker_pid = NULL, started_at = NULL, "
-        "ended_at = NULL, reason = '', wall_time_s = NULL WHERE hash = ? AND status = 'cancelled'");
-    auto insert_link = conn_.prepare(
-        "INSERT INTO campaign_runs (campaign_id, point_index, replicate_kind, replicate_index, "
-        "factors_json, run_hash) VALUES (?, ?, ?, ?, ?, ?)");
-
-    for (size_t i = 0; i < points.size(); ++i) {
-      const PointRun& p = points[i];
-      try {
-        insert_run.bind_all(p.run_hash, p.scene_json, p.seed).run();
-        const bool is_new = conn_.changes() == 1;
-        insert_run.reset();
-        if (!is_new) {
-          // Known hash: reuse the run, after checking it is the same run.
-          find_run.bind_all(p.run_hash);
-          find_run.step();
-          const bool same = same_json(find_run.text_at(0), p.scene_json) &&
-                            static_cast<std::uint64_t>(find_run.int64_at(1)) == p.seed;
-          const auto status = parse_run_status(find_run.text_at(2));
-          find_run.reset();
-          if (!same) {
-            throw DbError("run " + p.run_hash +
-                          " is already stored with a different scene or seed (hash collision "
-                          "or a hash not computed from the resolved scene)");
-          }
-          if (status == RunStatus::cancelled) revive_run.bind_all(p.run_hash).run();
-          revive_run.reset();
-        }
-        insert_link
-            .bind_all(id, p.point_index, p.replicate_kind, p.replicate_index, p.factors_json,
-                      p.run_hash)
-            .run();
-        insert_link.reset();
-      } catch (const DbError& e) {
-        throw DbError("point " + std::to_string(i) + " (point_index " +
-                          std::to_string(p.point_index) + ", replicate " + p.replicate_kind + " " +
-                          std::to_string(p.replicate_index) + "): " + e.what(),
-                      e.code());
-      }
-    }
+    insert_points(id, points);
     tx.commit();
     return id;
+  });
+}
+
+void Store::add_campaign_points(std::int64_t campaign_id, const std::vector<PointRun>& points) {
+  guarded(mutex_, "add_campaign_points", [&] {
+    Transaction tx(conn_);
+    if (require_campaign(conn_, campaign_id) == CampaignStatus::cancelled)
+      throw DbError("campaign " + id_text(campaign_id) + " is cancelled; it takes no new points");
+    insert_points(campaign_id, points);
+    auto touch = conn_.prepare("UPDATE campaigns SET updated_at = ? WHERE id = ?");
+    touch.bind_all(now_unix(), campaign_id).run();
+    tx.commit();
   });
 }
 
@@ -584,6 +600,122 @@ std::vector<MetricRow> Store::campaign_metrics(std::int64_t campaign_id) {
       row.key = s.text_at(6);
       row.value = s.double_at(7);
       out.push_back(std::move(row));
+    }
+    return out;
+  });
+}
+
+// ---------------------------------------------------------------- calibrations
+
+namespace {
+
+constexpr const char* kSelectCalibration =
+    "SELECT id, name, spec_json, status, campaign_id, result_json, reason, created_at, updated_at "
+    "FROM calibrations";
+
+Calibration read_calibration(const Statement& s) {
+  Calibration c;
+  c.id = s.int64_at(0);
+  c.name = s.text_at(1);
+  c.spec_json = s.text_at(2);
+  c.status = parse_campaign_status(s.text_at(3));
+  c.campaign_id = s.optional_int64_at(4);
+  c.result_json = s.optional_text_at(5);
+  c.reason = s.text_at(6);
+  c.created_at = s.double_at(7);
+  c.updated_at = s.double_at(8);
+  return c;
+}
+
+void require_calibration(Connection& conn, std::int64_t id) {
+  auto s = conn.prepare("SELECT 1 FROM calibrations WHERE id = ?");
+  s.bind_all(id);
+  if (!s.step()) throw DbError("no calibration with id " + id_text(id));
+}
+
+}  // namespace
+
+std::int64_t Store::create_calibration(std::string_view name, std::string_view spec_json) {
+  return guarded(mutex_, "create_calibration", [&] {
+    const double now = now_unix();
+    auto s = conn_.prepare(
+        "INSERT INTO calibrations (name, spec_json, status, created_at, updated_at) "
+        "VALUES (?, ?, 'queued', ?, ?)");
+    s.bind_all(name, spec_json, now, now).run();
+    return conn_.last_insert_rowid();
+  });
+}
+
+std::optional<Calibration> Store::get_calibration(std::int64_t id) {
+  return guarded(mutex_, "get_calibration", [&]() -> std::optional<Calibration> {
+    auto s = conn_.prepare(std::string(kSelectCalibration) + " WHERE id = ?");
+    s.bind_all(id);
+    if (!s.step()) return std::nullopt;
+    return read_calibration(s);
+  });
+}
+
+std::vector<Calibration> Store::list_calibrations() {
+  return guarded(mutex_, "list_calibrations", [&] {
+    auto s = conn_.prepare(std::string(kSelectCalibration) + " ORDER BY id DESC");
+    std::vector<Calibration> out;
+    while (s.step()) out.push_back(read_calibration(s));
+    return out;
+  });
+}
+
+void Store::set_calibration_campaign(std::int64_t id, std::int64_t campaign_id) {
+  guarded(mutex_, "set_calibration_campaign", [&] {
+    Transaction tx(conn_);
+    require_calibration(conn_, id);
+    auto s = conn_.prepare("UPDATE calibrations SET campaign_id = ?, updated_at = ? WHERE id = ?");
+    s.bind_all(campaign_id, now_unix(), id).run();
+    tx.commit();
+  });
+}
+
+void Store::set_calibration_status(std::int64_t id, CalibrationStatus status,
+                                   std::string_view reason,
+                                   std::optional<std::string> result_json) {
+  guarded(mutex_, "set_calibration_status", [&] {
+    Transaction tx(conn_);
+    require_calibration(conn_, id);
+    auto s = conn_.prepare(
+        "UPDATE calibrations SET status = ?, reason = ?, result_json = coalesce(?, result_json), "
+        "updated_at = ? WHERE id = ?");
+    s.bind_all(to_string(status), std::string(reason), result_json, now_unix(), id).run();
+    tx.commit();
+  });
+}
+
+void Store::record_calibration_evaluation(std::int64_t calibration_id,
+                                          const CalibrationEvaluation& e) {
+  guarded(mutex_, "record_calibration_evaluation", [&] {
+    auto s = conn_.prepare(
+        "INSERT OR REPLACE INTO calibration_evaluations (calibration_id, seq, phase, params_json, "
+        "outputs_json, misfit) VALUES (?, ?, ?, ?, ?, ?)");
+    s.bind_all(calibration_id, e.seq, e.phase, e.params_json, e.outputs_json, e.misfit).run();
+  });
+}
+
+std::vector<CalibrationEvaluation> Store::calibration_evaluations(std::int64_t calibration_id,
+                                                                  std::int64_t after_seq) {
+  return guarded(mutex_, "calibration_evaluations", [&] {
+    Transaction tx(conn_, Transaction::Kind::deferred);
+    require_calibration(conn_, calibration_id);
+    auto s = conn_.prepare(
+        "SELECT seq, phase, params_json, outputs_json, misfit FROM calibration_evaluations "
+        "WHERE calibration_id = ? AND seq > ? ORDER BY seq");
+    s.bind_all(calibration_id, after_seq);
+    std::vector<CalibrationEvaluation> out;
+    while (s.step()) {
+      CalibrationEvaluation e;
+      e.seq = s.int64_at(0);
+      e.phase = s.text_at(1);
+      e.params_json = s.text_at(2);
+      e.outputs_json = s.text_at(3);
+      e.misfit = s.optional_double_at(4);
+      out.push_back(std::move(e));
     }
     return out;
   });

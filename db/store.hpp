@@ -120,6 +120,30 @@ struct Event {
   std::string message;
 };
 
+// A calibration has a campaign's life cycle: queued, running, then done, failed or cancelled.
+using CalibrationStatus = CampaignStatus;
+
+struct Calibration {
+  std::int64_t id = 0;
+  std::string name;
+  std::string spec_json;
+  CalibrationStatus status = CalibrationStatus::queued;
+  std::optional<std::int64_t> campaign_id;  // the campaign that holds its runs
+  std::optional<std::string> result_json;   // set when the fit ended
+  std::string reason;                       // why it failed or stopped, if it did
+  double created_at = 0;                    // unix seconds
+  double updated_at = 0;
+};
+
+// One evaluated point of a calibration, in evaluation order.
+struct CalibrationEvaluation {
+  std::int64_t seq = 0;
+  std::string phase;                // e.g. "design", "fit", "confirm", "sensitivity", "replicate"
+  std::string params_json = "{}";   // {factor name: value}
+  std::string outputs_json = "{}";  // {target name: value}
+  std::optional<double> misfit;     // nullopt where a run failed
+};
+
 struct StoreOptions {
   // How long a writer waits for another connection's write transaction before DbError(BUSY).
   int busy_timeout_ms = 10000;
@@ -154,6 +178,10 @@ class Store {
   // Its queued runs become cancelled, except those another non-cancelled campaign links.
   // Running runs are left to finish or be stopped by the scheduler. Returns runs cancelled.
   std::int64_t cancel_campaign(std::int64_t campaign_id);
+  // Links more points (and inserts their new runs) into an existing campaign, with the rules of
+  // create_campaign; a campaign that grows as an algorithm asks for points (a calibration).
+  // Refused for a cancelled campaign.
+  void add_campaign_points(std::int64_t campaign_id, const std::vector<PointRun>& points);
 
   // --- runs
   // Atomically takes the campaign's first queued run (by point, replicate): status running,
@@ -185,6 +213,21 @@ class Store {
   // Rows of every metric of every linked run that has metrics, by point, replicate, key.
   std::vector<MetricRow> campaign_metrics(std::int64_t campaign_id);
 
+  // --- calibrations
+  std::int64_t create_calibration(std::string_view name, std::string_view spec_json);
+  std::optional<Calibration> get_calibration(std::int64_t id);
+  std::vector<Calibration> list_calibrations();  // newest first
+  void set_calibration_campaign(std::int64_t id, std::int64_t campaign_id);
+  // Any status; `result_json` (valid JSON) is kept when given; `reason` replaces the old one.
+  void set_calibration_status(std::int64_t id, CalibrationStatus status,
+                              std::string_view reason = {},
+                              std::optional<std::string> result_json = std::nullopt);
+  // Inserts or replaces the evaluation with this seq (a resumed fit replays the same sequence).
+  void record_calibration_evaluation(std::int64_t calibration_id, const CalibrationEvaluation& e);
+  // By seq; only those with seq > after_seq (for polling).
+  std::vector<CalibrationEvaluation> calibration_evaluations(std::int64_t calibration_id,
+                                                             std::int64_t after_seq = -1);
+
   // --- events
   std::int64_t add_event(std::string_view kind, std::string_view message,
                          std::optional<std::int64_t> campaign_id = std::nullopt,
@@ -197,6 +240,7 @@ class Store {
   std::string integrity_check();
 
  private:
+  void insert_points(std::int64_t campaign_id, const std::vector<PointRun>& points);
   std::mutex mutex_;
   Connection conn_;
 };

@@ -65,15 +65,19 @@ bool is_integer_field(const json& scene, const FactorSpec& f) {
   return v && v->is_number_integer();
 }
 
-// Where in the campaign file a parse_scene error on the base scene comes from.
-std::string base_error_path(const std::string& field, const json* overrides, bool preset) {
-  if (!preset) return field.empty() ? "base.scene" : "base.scene." + field;
+// Where in the file a parse_scene error on the base scene comes from.
+std::string base_error_path(const std::string& base, const std::string& field,
+                            const json* overrides, bool preset) {
+  if (!preset) return field.empty() ? base + ".scene" : base + ".scene." + field;
   if (overrides && !field.empty() && overrides->contains(split_dots(field).front()))
-    return "base.overrides." + field;
-  return "base.preset";
+    return base + ".overrides." + field;
+  return base + ".preset";
 }
 
-json parse_base(ObjectReader b) {
+}  // namespace
+
+json parse_base_scene(const json& base, const std::string& path) {
+  ObjectReader b(base, path);
   const bool has_preset = b.has("preset"), has_scene = b.has("scene");
   if (has_preset == has_scene) {
     throw InputError(b.path(), has_preset ? "give either preset (with overrides) or scene, not both"
@@ -83,17 +87,18 @@ json parse_base(ObjectReader b) {
   const json* overrides = nullptr;
   if (has_scene) {
     scene = b.raw("scene");
-    if (!scene.is_object()) throw InputError("base.scene", "must be a JSON object (a scene)");
+    if (!scene.is_object()) throw InputError(b.path_of("scene"), "must be a JSON object (a scene)");
   } else {
     const std::string preset = b.string("preset");
     try {
       scene = preset_scene(preset);
     } catch (const InputError& e) {
-      throw InputError("base.preset", e.what());
+      throw InputError(b.path_of("preset"), e.what());
     }
     if (b.has("overrides")) {
       overrides = &b.raw("overrides");
-      if (!overrides->is_object()) throw InputError("base.overrides", "must be a JSON object");
+      if (!overrides->is_object())
+        throw InputError(b.path_of("overrides"), "must be a JSON object");
       // RFC 7386 merge: nested objects (contact types, material) are merged key by key.
       scene.merge_patch(*overrides);
     }
@@ -102,11 +107,13 @@ json parse_base(ObjectReader b) {
   try {
     parse_scene(scene);
   } catch (const InputError& e) {
-    throw InputError(base_error_path(e.field(), overrides, has_preset),
+    throw InputError(base_error_path(path, e.field(), overrides, has_preset),
                      "the base scene is not valid: " + std::string(e.what()));
   }
   return scene;
 }
+
+namespace {
 
 DesignSpec parse_design(ObjectReader d) {
   DesignSpec s;
@@ -161,7 +168,10 @@ std::vector<std::string> parse_metrics(const json& m) {
   return out;
 }
 
-FactorSpec parse_factor(ObjectReader f, const json& base) {
+}  // namespace
+
+FactorSpec parse_factor(const json& factor, const std::string& path, const json& base) {
+  ObjectReader f(factor, path);
   FactorSpec s;
   s.param = f.string("param");
   if (s.param.empty()) throw InputError(f.path_of("param"), "must not be empty");
@@ -226,8 +236,8 @@ FactorSpec parse_factor(ObjectReader f, const json& base) {
   return s;
 }
 
-// Each value a factor takes must give a valid scene: parse_scene knows the physical ranges.
-void check_value(const json& base, const FactorSpec& f, double value, const std::string& path) {
+void check_factor_value(const json& base, const FactorSpec& f, double value,
+                        const std::string& path) {
   if (is_integer_field(base, f) && value != std::floor(value))
     throw InputError(path,
                      "scene field '" + f.param + "' is an integer, got " + format_number(value));
@@ -239,12 +249,10 @@ void check_value(const json& base, const FactorSpec& f, double value, const std:
   }
 }
 
-bool overlaps(const FactorSpec& a, const FactorSpec& b) {
+bool factors_overlap(const FactorSpec& a, const FactorSpec& b) {
   if (a.param != b.param) return false;
   return a.contact == b.contact || a.contact == "all" || b.contact == "all";
 }
-
-}  // namespace
 
 bool is_contact_param(const std::string& param) {
   return std::find(kContactParams.begin(), kContactParams.end(), param) != kContactParams.end();
@@ -296,7 +304,7 @@ CampaignSpec parse_campaign_spec(const json& j) {
   s.name = r.string("name");
   if (s.name.empty() || s.name.size() > 200)
     throw InputError("name", "must be a non-empty string of at most 200 characters");
-  s.base_scene = parse_base(r.object("base"));
+  s.base_scene = parse_base_scene(r.raw("base"), "base");
   s.design = parse_design(r.object("design"));
   if (r.has("replicates")) s.replicates = parse_replicates(r.object("replicates"));
   if (r.has("metrics")) s.metrics = parse_metrics(r.raw("metrics"));
@@ -311,13 +319,13 @@ CampaignSpec parse_campaign_spec(const json& j) {
   const bool uses_levels = type == "oat" || type == "full_factorial";
   for (std::size_t i = 0; i < factors.size(); ++i) {
     const std::string path = indexed("factors", i);
-    FactorSpec f = parse_factor(ObjectReader(factors[i], path), s.base_scene);
+    FactorSpec f = parse_factor(factors[i], path, s.base_scene);
     for (std::size_t k = 0; k < s.factors.size(); ++k) {
       if (f.name() == s.factors[k].name())
         throw InputError(
             path, "varies " + f.name() + " again (as factors[" + std::to_string(k) + "] does)");
       // Outside oat, factors are set together: `all` and one of its types would overwrite.
-      if (type != "oat" && overlaps(f, s.factors[k]))
+      if (type != "oat" && factors_overlap(f, s.factors[k]))
         throw InputError(path, f.name() + " overlaps " + s.factors[k].name() + " (factors[" +
                                    std::to_string(k) + "]); only oat may vary both");
     }
@@ -336,10 +344,10 @@ CampaignSpec parse_campaign_spec(const json& j) {
                                  f.name());
     }
     for (std::size_t k = 0; k < f.levels.size(); ++k)
-      check_value(s.base_scene, f, f.levels[k], indexed(path + ".levels", k));
+      check_factor_value(s.base_scene, f, f.levels[k], indexed(path + ".levels", k));
     if (f.bounds) {
       for (std::size_t k = 0; k < 2; ++k)
-        check_value(s.base_scene, f, (*f.bounds)[k], indexed(path + ".bounds", k));
+        check_factor_value(s.base_scene, f, (*f.bounds)[k], indexed(path + ".bounds", k));
     }
     s.factors.push_back(std::move(f));
   }

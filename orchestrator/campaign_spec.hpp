@@ -69,6 +69,18 @@ struct CampaignSpec {
 // Throws InputError; its field() is the JSON path, e.g. "factors[1].contact".
 CampaignSpec parse_campaign_spec(const json& j);
 
+// The pieces of parse_campaign_spec other files reuse (calibration_spec), each throwing
+// InputError with JSON paths under `path`:
+// `base` ({"preset", "overrides"} or {"scene"}) resolved to a scene parse_scene accepts.
+json parse_base_scene(const json& base, const std::string& path);
+// One factor object (param, contact, levels, bounds) checked against `base`'s kind and fields.
+FactorSpec parse_factor(const json& factor, const std::string& path, const json& base);
+// Each value a factor takes must give a valid scene: parse_scene knows the physical ranges.
+void check_factor_value(const json& base, const FactorSpec& factor, double value,
+                        const std::string& path);
+// Whether the two set the same scene value (same param, same contact type or `all`).
+bool factors_overlap(const FactorSpec& a, const FactorSpec& b);
+
 // The base scene's value of a factor, if the scene holds one (for `all`, only if the three
 // contact types agree).
 std::optional<double> base_value(const json& scene, const FactorSpec& factor);

@@ -1,21 +1,17 @@
 #include "orchestrator/cli_campaign.hpp"
 
-#include <fcntl.h>
 #include <signal.h>
-#include <sys/file.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
-#include <cerrno>
 #include <climits>
 #include <cstdio>
-#include <cstring>
 #include <iostream>
 #include <optional>
 
 #include "engine/cli.hpp"
 #include "orchestrator/campaign_plan.hpp"
+#include "orchestrator/cli_util.hpp"
 #include "orchestrator/local_executor.hpp"
 #include "orchestrator/report.hpp"
 #include "orchestrator/scheduler.hpp"
@@ -40,51 +36,6 @@ struct Args {
   std::size_t workers = 0;
   bool json_out = false;
 };
-
-std::optional<long long> parse_int(const std::string& s, long long lo, long long hi) {
-  char* end = nullptr;
-  errno = 0;
-  const long long v = std::strtoll(s.c_str(), &end, 10);
-  if (s.empty() || !end || *end || errno != 0 || v < lo || v > hi) return std::nullopt;
-  return v;
-}
-
-// One orchestrator per database at a time: resume requeues the runs a dead one left running,
-// which must not be those of a live one. flock dies with the process, so a kill frees it.
-class DatabaseLock {
- public:
-  explicit DatabaseLock(const std::string& db_path) {
-    const std::string path = db_path + ".lock";
-    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd_ < 0) throw std::runtime_error("cannot open " + path + ": " + std::strerror(errno));
-    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-      ::close(fd_);
-      throw std::runtime_error("another `spreadsense campaign run` is using " + db_path +
-                               " (lock " + path + "); wait for it or cancel its campaign");
-    }
-  }
-  ~DatabaseLock() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  DatabaseLock(const DatabaseLock&) = delete;
-  DatabaseLock& operator=(const DatabaseLock&) = delete;
-
- private:
-  int fd_ = -1;
-};
-
-std::string self_binary() {
-  char buf[PATH_MAX];
-  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
-  if (n <= 0)
-    throw std::runtime_error("cannot read /proc/self/exe: " + std::string(std::strerror(errno)));
-  return std::string(buf, static_cast<std::size_t>(n));
-}
-
-bool file_exists(const std::string& path) {
-  struct stat st {};
-  return ::stat(path.c_str(), &st) == 0;
-}
 
 void progress_bar(const campaign::CampaignState& s) {
   const auto& p = s.progress;
@@ -149,7 +100,7 @@ int run_campaign(const Args& a) {
     return kExitInvalid;
   }
   db::Store store(a.db);
-  DatabaseLock lock(a.db);
+  cli::DatabaseLock lock(a.db);
   std::int64_t id = 0;
   if (const auto existing = find_campaign(store, plan.spec)) {
     id = *existing;
@@ -169,7 +120,7 @@ int run_campaign(const Args& a) {
     sigaction(SIGINT, &sa, nullptr);
     sigaction(SIGTERM, &sa, nullptr);
 
-    campaign::LocalExecutor executor({self_binary(), a.db + ".work", a.workers, 1, 5.0});
+    campaign::LocalExecutor executor({cli::self_binary(), a.db + ".work", a.workers, 1, 5.0});
     campaign::SchedulerOptions options;
     options.max_attempts = plan.spec.limits.max_attempts;
     options.run_timeout_s = plan.spec.limits.run_timeout_s;
@@ -251,13 +202,13 @@ int cmd_campaign(const std::vector<std::string>& args) {
     } else if (s == "--json") {
       a.json_out = true;
     } else if (s == "--workers" && i + 1 < args.size() && a.sub == "run") {
-      const auto n = parse_int(args[++i], 1, 1024);
+      const auto n = cli::parse_int(args[++i], 1, 1024);
       if (!n) return bad("--workers must be an integer in [1, 1024], got \"" + args[i] + "\"");
       a.workers = static_cast<std::size_t>(*n);
     } else if (!s.empty() && s[0] != '-' && a.sub == "run" && a.file.empty()) {
       a.file = s;
     } else if (!s.empty() && s[0] != '-' && a.sub != "run" && !a.id) {
-      const auto n = parse_int(s, 1, LLONG_MAX);
+      const auto n = cli::parse_int(s, 1, LLONG_MAX);
       if (!n) return bad("campaign ID must be a positive integer, got \"" + s + "\"");
       a.id = *n;
     } else {
@@ -267,7 +218,7 @@ int cmd_campaign(const std::vector<std::string>& args) {
   if (a.db.empty()) return bad("--db PATH is required");
   if (a.sub == "run" && a.file.empty()) return bad("run needs a campaign FILE");
   if ((a.sub == "report" || a.sub == "cancel") && !a.id) return bad(a.sub + " needs a campaign ID");
-  if (a.sub != "run" && !file_exists(a.db)) {
+  if (a.sub != "run" && !cli::file_exists(a.db)) {
     std::cerr << "spreadsense campaign " << a.sub << ": no database at " << a.db << "\n";
     return kExitInvalid;
   }

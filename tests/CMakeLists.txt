@@ -34,3 +34,7 @@ endif()
 add_test(NAME bench_smoke COMMAND bash ${PROJECT_SOURCE_DIR}/experiments/bench/smoke.sh)
 set_tests_properties(bench_smoke PROPERTIES TIMEOUT 600
   ENVIRONMENT "SPREADSENSE_NO_BUILD=1;SPREADSENSE_BUILD_DIR=${PROJECT_BINARY_DIR}")
+
+# The reference OAT design at smoke fidelity, end to end on local workers (about a minute).
+add_test(NAME campaign_smoke COMMAND bash ${PROJECT_SOURCE_DIR}/tests/campaign_smoke.sh $<TARGET_FILE:spreadsense>)
+set_tests_properties(campaign_smoke PROPERTIES TIMEOUT 900)

@@ -1,0 +1,55 @@
+#include "orchestrator/cli_util.hpp"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <climits>
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
+
+namespace ss::cli {
+
+std::optional<long long> parse_int(const std::string& s, long long lo, long long hi) {
+  char* end = nullptr;
+  errno = 0;
+  const long long v = std::strtoll(s.c_str(), &end, 10);
+  if (s.empty() || !end || *end || errno != 0 || v < lo || v > hi) return std::nullopt;
+  return v;
+}
+
+std::string self_binary() {
+  char buf[PATH_MAX];
+  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
+  if (n <= 0)
+    throw std::runtime_error("cannot read /proc/self/exe: " + std::string(std::strerror(errno)));
+  return std::string(buf, static_cast<std::size_t>(n));
+}
+
+bool file_exists(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0;
+}
+
+DatabaseLock::DatabaseLock(const std::string& db_path) {
+  const std::string path = db_path + ".lock";
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw std::runtime_error("cannot open " + path + ": " + std::strerror(errno));
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    ::close(fd_);
+    fd_ = -1;
+    throw std::runtime_error(
+        "another spreadsense orchestrator (campaign run or calibrate) is "
+        "using " +
+        db_path + " (lock " + path + "); wait for it or cancel its campaign");
+  }
+}
+
+DatabaseLock::~DatabaseLock() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+}  // namespace ss::cli

@@ -1,0 +1,29 @@
+#pragma once
+// Pieces the orchestrator's subcommands share (campaign, calibrate).
+#include <optional>
+#include <string>
+
+namespace ss::cli {
+
+// A base-10 integer in [lo, hi], or nullopt.
+std::optional<long long> parse_int(const std::string& s, long long lo, long long hi);
+
+// The running binary, which local workers re-execute as `spreadsense worker`.
+std::string self_binary();
+
+bool file_exists(const std::string& path);
+
+// One orchestrator per database at a time: resume requeues the runs a dead one left running,
+// which must not be those of a live one. flock dies with the process, so a kill frees it.
+class DatabaseLock {
+ public:
+  explicit DatabaseLock(const std::string& db_path);
+  ~DatabaseLock();
+  DatabaseLock(const DatabaseLock&) = delete;
+  DatabaseLock& operator=(const DatabaseLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
+}  // namespace ss::cli
