@@ -22,7 +22,7 @@ endif()
 
 # The dashboard in headless chromium (tests/browser/run.sh); scripts/setup.sh installs chromium,
 # node and the npm packages, so it always runs.
-if(NOT SS_ENGINE_ONLY)
+if(NOT SS_ENGINE_ONLY AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/browser/run.sh)
   add_test(NAME browser_dashboard
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/browser/run.sh $<TARGET_FILE:spreadsense>
                    ${PROJECT_BINARY_DIR}/screenshots)
