@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -76,8 +77,9 @@ bool is_json_content_type(const std::string& header, std::string& why) {
   std::string media = t.substr(0, semi);
   media.erase(std::remove(media.begin(), media.end(), ' '), media.end());
   if (media != "application/json") {
-    why = header.empty() ? "a JSON body needs Content-Type: application/json"
-                         : "Content-Type must be application/json, got " + quote_for_message(header);
+    why = header.empty()
+              ? "a JSON body needs Content-Type: application/json"
+              : "Content-Type must be application/json, got " + quote_for_message(header);
     return false;
   }
   if (semi != std::string::npos) {
@@ -112,11 +114,12 @@ void no_query(const Request& req, const std::set<std::string>& allowed = {}) {
 }
 
 std::int64_t parse_campaign_id(const std::string& text) {
-  const bool digits = !text.empty() && text.size() <= 18 &&
-                      std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
+  const bool digits =
+      !text.empty() && text.size() <= 18 &&
+      std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
   if (!digits || text[0] == '0')
-    fail(400, "invalid_id", "campaign id must be a positive integer, got " + quote_for_message(text),
-         "id");
+    fail(400, "invalid_id",
+         "campaign id must be a positive integer, got " + quote_for_message(text), "id");
   return std::stoll(text);
 }
 
@@ -167,11 +170,13 @@ SpecSummary summarise(const json& spec) {
 }
 
 // The campaign this spec already created and that is still alive, if any.
-std::optional<std::int64_t> find_same_campaign(db::Store& store, const campaign::CampaignSpec& spec) {
+std::optional<std::int64_t> find_same_campaign(db::Store& store,
+                                               const campaign::CampaignSpec& spec) {
   for (const auto& c : store.list_campaigns()) {
     if (c.name != spec.name || c.status == db::CampaignStatus::cancelled) continue;
     const auto stored = json::parse(c.spec_json, nullptr, false);
-    if (!stored.is_discarded() && campaign::sha256_hex(stored.dump()) == spec.spec_hash) return c.id;
+    if (!stored.is_discarded() && campaign::sha256_hex(stored.dump()) == spec.spec_hash)
+      return c.id;
   }
   return std::nullopt;
 }
@@ -250,7 +255,9 @@ int json_nesting_depth(const std::string& text) {
 }
 
 Api::Api(ApiOptions options, db::Store& store, RunnerControl runner)
-    : options_(std::move(options)), store_(store), runner_(std::move(runner)),
+    : options_(std::move(options)),
+      store_(store),
+      runner_(std::move(runner)),
       started_at_(unix_now()) {}
 
 std::vector<std::pair<std::string, std::string>> Api::routes() {
@@ -333,15 +340,17 @@ Response Api::dispatch(const Request& req) {
     templ = "/api/runs/{hash}";
   }
   if (templ.empty())
-    fail(404, "not_found", "no API endpoint at " + quote_for_message(req.path) +
-                               "; GET /api/openapi.json lists them");
+    fail(
+        404, "not_found",
+        "no API endpoint at " + quote_for_message(req.path) + "; GET /api/openapi.json lists them");
   std::vector<std::string> allowed;
   for (const auto& [method, path] : routes())
     if (path == templ) allowed.push_back(method);
   const std::string effective = m == "HEAD" ? "GET" : m;
   if (std::find(allowed.begin(), allowed.end(), effective) == allowed.end()) {
     std::string allow;
-    for (const auto& a : allowed) allow += (allow.empty() ? "" : ", ") + a + (a == "GET" ? ", HEAD" : "");
+    for (const auto& a : allowed)
+      allow += (allow.empty() ? "" : ", ") + a + (a == "GET" ? ", HEAD" : "");
     if (m == "OPTIONS") {
       Response r;
       r.status = 204;
@@ -467,8 +476,9 @@ Response Api::get_campaign(std::int64_t id) {
 }
 
 Response Api::create_campaign(const Request& req) {
-  no_query(req);
+  // The body first: httplib files a form-encoded body's fields among the query parameters.
   const json body = parse_json_body(req);
+  no_query(req);
   if (!body.is_object())
     fail(422, "invalid_campaign", "the body must be a JSON object (a campaign file)");
   campaign::CampaignPlan plan;
@@ -559,7 +569,8 @@ Response Api::campaign_runs(std::int64_t id) {
 }
 
 Response Api::campaign_sensitivity(std::int64_t id) {
-  if (!store_.get_campaign(id)) fail(404, "not_found", "no campaign with id " + std::to_string(id), "id");
+  if (!store_.get_campaign(id))
+    fail(404, "not_found", "no campaign with id " + std::to_string(id), "id");
   return json_response(200, campaign::campaign_report(store_, id));
 }
 
@@ -593,8 +604,8 @@ Response Api::campaign_csv(std::int64_t id) {
   Response r;
   r.content_type = "text/csv; charset=utf-8; header=present";
   r.body = out.str();
-  r.headers.emplace_back("Content-Disposition",
-                         "attachment; filename=\"campaign-" + std::to_string(id) + "-results.csv\"");
+  r.headers.emplace_back("Content-Disposition", "attachment; filename=\"campaign-" +
+                                                    std::to_string(id) + "-results.csv\"");
   return r;
 }
 
@@ -666,6 +677,19 @@ Response Api::static_file(const Request& req) {
     fail(400, "bad_path", "refused path " + quote_for_message(req.path) + ": " + found.reason);
   if (found.refusal == StaticRefusal::not_found)
     fail(404, "not_found", "no file at " + quote_for_message(req.path));
+  // Revalidation by size and modification time: the Plotly bundle is not sent on every visit.
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(found.file.path, ec);
+  const auto mtime =
+      std::filesystem::last_write_time(found.file.path, ec).time_since_epoch().count();
+  const std::string etag = "\"" + std::to_string(size) + "-" + std::to_string(mtime) + "\"";
+  if (req.header("if-none-match") == etag) {
+    Response r;
+    r.status = 304;
+    r.content_type.clear();
+    r.headers.emplace_back("ETag", etag);
+    return r;
+  }
   std::ifstream f(found.file.path, std::ios::binary);
   if (!f) fail(404, "not_found", "no file at " + quote_for_message(req.path));
   std::ostringstream buf;
@@ -673,6 +697,7 @@ Response Api::static_file(const Request& req) {
   Response r;
   r.content_type = found.file.content_type;
   r.body = buf.str();
+  r.headers.emplace_back("ETag", etag);
   return r;
 }
 

@@ -44,7 +44,7 @@ struct ApiOptions {
 
 // What the API asks of the embedded scheduler.
 struct RunnerControl {
-  std::function<void()> wake;                    // a campaign was submitted
+  std::function<void()> wake;                     // a campaign was submitted
   std::function<std::int64_t()> active_campaign;  // 0 when idle
 };
 

@@ -32,7 +32,9 @@ CampaignRunner::CampaignRunner(RunnerOptions options) : options_(std::move(optio
 
 CampaignRunner::~CampaignRunner() { stop(); }
 
-void CampaignRunner::start() { thread_ = std::thread([this] { loop(); }); }
+void CampaignRunner::start() {
+  thread_ = std::thread([this] { loop(); });
+}
 
 void CampaignRunner::wake() {
   {

@@ -70,9 +70,10 @@ class DatabaseLock {
     if (fd_ < 0) throw std::runtime_error("cannot open " + path + ": " + std::strerror(errno));
     if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
       ::close(fd_);
-      throw std::runtime_error("another spreadsense orchestrator (serve or campaign run) is "
-                               "using " +
-                               db_path + " (lock " + path + ")");
+      throw std::runtime_error(
+          "another spreadsense orchestrator (serve or campaign run) is "
+          "using " +
+          db_path + " (lock " + path + ")");
     }
   }
   ~DatabaseLock() {
@@ -88,7 +89,8 @@ class DatabaseLock {
 std::string self_binary() {
   char buf[PATH_MAX];
   const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
-  if (n <= 0) throw std::runtime_error("cannot read /proc/self/exe: " + std::string(std::strerror(errno)));
+  if (n <= 0)
+    throw std::runtime_error("cannot read /proc/self/exe: " + std::string(std::strerror(errno)));
   return std::string(buf, static_cast<std::size_t>(n));
 }
 
@@ -117,31 +119,28 @@ std::vector<json> demo_campaigns() {
                 {"design", {{"type", "sobol"}, {"n", 64}, {"seed", 7}}},
                 {"metrics", {"y"}},
                 {"limits", fn_limits}};
-  json morris = {{"name", "demo-linear-morris"},
-                 {"base",
-                  {{"preset", "function"},
-                   {"overrides",
-                    {{"name", "linear"},
-                     {"coefficients", {1.0, 2.0, 4.0}},
-                     {"a", nullptr},
-                     {"b", nullptr}}}}},
-                 {"factors",
-                  {{{"param", "x1"}, {"bounds", {0, 1}}},
-                   {{"param", "x2"}, {"bounds", {0, 1}}},
-                   {{"param", "x3"}, {"bounds", {0, 1}}}}},
-                 {"design", {{"type", "morris"}, {"r", 8}, {"levels", 4}, {"seed", 3}}},
-                 {"metrics", {"y"}},
-                 {"limits", fn_limits}};
-  json spreading = {
-      {"name", "demo-spreading-smoke"},
-      {"base", {{"preset", "spreading-smoke"}}},
+  json morris = {
+      {"name", "demo-linear-morris"},
+      {"base",
+       {{"preset", "function"},
+        {"overrides",
+         {{"name", "linear"}, {"coefficients", {1.0, 2.0, 4.0}}, {"a", nullptr}, {"b", nullptr}}}}},
       {"factors",
-       {{{"param", "sliding_friction"}, {"contact", "po/po"}, {"levels", {0.7, 1.0}}},
-        {{"param", "sliding_friction"}, {"contact", "all"}, {"levels", {0.7, 1.0}}}}},
-      {"design", {{"type", "oat"}}},
-      {"replicates", {{"same_initial_state", 2}}},
-      {"metrics", {"H_mean_um", "phi_mean", "RA_attack_deg", "RA_HL_deg"}},
-      {"limits", {{"max_runs", 20}, {"run_timeout_s", 900}, {"max_attempts", 2}}}};
+       {{{"param", "x1"}, {"bounds", {0, 1}}},
+        {{"param", "x2"}, {"bounds", {0, 1}}},
+        {{"param", "x3"}, {"bounds", {0, 1}}}}},
+      {"design", {{"type", "morris"}, {"r", 8}, {"levels", 4}, {"seed", 3}}},
+      {"metrics", {"y"}},
+      {"limits", fn_limits}};
+  json spreading = {{"name", "demo-spreading-smoke"},
+                    {"base", {{"preset", "spreading-smoke"}}},
+                    {"factors",
+                     {{{"param", "sliding_friction"}, {"contact", "po/po"}, {"levels", {0.7, 1.0}}},
+                      {{"param", "sliding_friction"}, {"contact", "all"}, {"levels", {0.7, 1.0}}}}},
+                    {"design", {{"type", "oat"}}},
+                    {"replicates", {{"same_initial_state", 2}}},
+                    {"metrics", {"H_mean_um", "phi_mean", "RA_attack_deg", "RA_HL_deg"}},
+                    {"limits", {{"max_runs", 20}, {"run_timeout_s", 900}, {"max_attempts", 2}}}};
   return {oat, sobol, morris, spreading};
 }
 
@@ -199,7 +198,8 @@ int cmd_serve(const std::vector<std::string>& args) {
     }
   }
   if (o.db.empty()) return bad("--db must not be empty");
-  if (!o.token.empty() && (o.token.size() < 16 || o.token.size() > 4096 || !printable_token(o.token)))
+  if (!o.token.empty() &&
+      (o.token.size() < 16 || o.token.size() > 4096 || !printable_token(o.token)))
     return bad("the token must be 16 to 4096 printable characters without spaces");
   if (!api::is_loopback(o.bind) && o.token.empty()) {
     std::cerr << "spreadsense serve: refusing to listen on " << o.bind
@@ -219,8 +219,8 @@ int cmd_serve(const std::vector<std::string>& args) {
     api::CampaignRunner runner({o.db, self_binary(), o.workers, 2.0});
     api::RunnerControl control{[&runner] { runner.wake(); },
                                [&runner] { return runner.active_campaign(); }};
-    const int workers = static_cast<int>(
-        o.workers ? o.workers : std::max(1u, std::thread::hardware_concurrency()));
+    const int workers =
+        static_cast<int>(o.workers ? o.workers : std::max(1u, std::thread::hardware_concurrency()));
     api::Api api({o.static_dir, o.token, workers, SS_VERSION}, store, control);
     api::Server server({o.bind, o.port, 1 << 20}, api);
     std::string error;

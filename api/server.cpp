@@ -1,12 +1,13 @@
 #include "api/server.hpp"
 
 #include <arpa/inet.h>
+#include <httplib.h>
 
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <cstring>
-#include <httplib.h>
+#include <set>
 
 namespace ss::api {
 
@@ -22,8 +23,9 @@ std::string lower(std::string s) {
 std::pair<std::string, std::string> describe_status(int status, std::size_t max_body) {
   switch (status) {
     case 400:
-      return {"bad_request", "the request could not be read (malformed request line, headers "
-                             "or body framing)"};
+      return {"bad_request",
+              "the request could not be read (malformed request line, headers "
+              "or body framing)"};
     case 404:
       return {"not_found", "not found"};
     case 405:
@@ -63,8 +65,7 @@ void security_headers(const std::string& path, httplib::Response& res) {
 bool is_loopback(const std::string& address) {
   if (lower(address) == "localhost" || address == "::1" || address == "[::1]") return true;
   in_addr v4{};
-  if (::inet_pton(AF_INET, address.c_str(), &v4) == 1)
-    return (ntohl(v4.s_addr) >> 24) == 127;
+  if (::inet_pton(AF_INET, address.c_str(), &v4) == 1) return (ntohl(v4.s_addr) >> 24) == 127;
   in6_addr v6{};
   if (::inet_pton(AF_INET6, address.c_str(), &v6) == 1) return IN6_IS_ADDR_LOOPBACK(&v6);
   return false;
@@ -78,9 +79,9 @@ Server::Server(ServerOptions options, Api& api)
     : impl_(std::make_unique<Impl>()), options_(std::move(options)) {
   auto& http = impl_->http;
   http.set_payload_max_length(options_.max_body_bytes);
-  http.set_read_timeout(10);
+  http.set_read_timeout(5);
   http.set_write_timeout(10);
-  http.set_keep_alive_timeout(5);
+  http.set_keep_alive_timeout(2);
   const std::size_t max_body = options_.max_body_bytes;
 
   const auto handler = [&api](const httplib::Request& req, httplib::Response& res) {
@@ -94,9 +95,40 @@ Server::Server(ServerOptions options, Api& api)
     const Response out = api.handle(r);
     res.status = out.status;
     for (const auto& [k, v] : out.headers) res.set_header(k, v);
-    if (out.status != 204) res.set_content(out.body, out.content_type);
+    if (out.status != 204 && out.status != 304) res.set_content(out.body, out.content_type);
     security_headers(req.path, res);
   };
+  // A request without Content-Length or Transfer-Encoding has no body (RFC 9112 6.3), but
+  // httplib would wait for one until its read timeout: answer those before it tries.
+  http.set_pre_routing_handler([handler](const httplib::Request& req, httplib::Response& res) {
+    // httplib compresses with brotli at quality 11 when a client accepts it, which takes tens
+    // of seconds on Plotly's 4.8 MB bundle; gzip takes a fraction of a second. The request is a
+    // local object of httplib's (not const), so dropping `br` from it here is well defined.
+    auto& headers = const_cast<httplib::Headers&>(req.headers);
+    if (const auto it = headers.find("Accept-Encoding"); it != headers.end()) {
+      const bool gzip = it->second.find("gzip") != std::string::npos;
+      headers.erase("Accept-Encoding");
+      if (gzip) headers.emplace("Accept-Encoding", "gzip");
+    }
+    // httplib 0.11 applies its payload limit to Content-Length bodies only and would buffer a
+    // chunked one of any size: bodies must come with their length (fetch and curl do that).
+    if (req.has_header("Transfer-Encoding")) {
+      const Response e = error_response(411, "length_required",
+                                        "send the body with Content-Length; chunked request "
+                                        "bodies are not accepted");
+      res.status = 411;
+      res.set_header("Connection", "close");
+      res.set_content(e.body, e.content_type);
+      security_headers(req.path, res);
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    const bool may_have_body = req.method == "POST" || req.method == "PUT" ||
+                               req.method == "PATCH" || req.method == "DELETE";
+    if (!may_have_body || req.has_header("Content-Length"))
+      return httplib::Server::HandlerResponse::Unhandled;
+    handler(req, res);
+    return httplib::Server::HandlerResponse::Handled;
+  });
   // Every path, every method: Api does the routing (and answers 404/405 itself).
   const std::string any = R"([\s\S]*)";
   http.Get(any, handler);
@@ -108,13 +140,34 @@ Server::Server(ServerOptions options, Api& api)
 
   http.set_error_handler(httplib::Server::HandlerWithResponse(
       [max_body](const httplib::Request& req, httplib::Response& res) {
-    if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;  // Api's own
-    const auto [code, message] = describe_status(res.status, max_body);
-    const Response e = error_response(res.status, code, message);
-    res.set_content(e.body, e.content_type);
-    security_headers(req.path, res);
-    return httplib::Server::HandlerResponse::Handled;
-  }));
+        if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;  // Api's own
+        static const std::set<std::string> known = {"GET",   "HEAD",   "POST",   "PUT",
+                                                    "PATCH", "DELETE", "OPTIONS"};
+        if (res.status == 400 && (req.method == "TRACE" || req.method == "CONNECT")) {
+          res.status = 405;
+          res.set_header("Allow", "GET, HEAD, POST, OPTIONS");
+          const Response e = error_response(405, "method_not_allowed",
+                                            req.method + " is not served here; use GET or POST");
+          res.set_content(e.body, e.content_type);
+          security_headers(req.path, res);
+          return httplib::Server::HandlerResponse::Handled;
+        }
+        if (res.status == 400 && !req.method.empty() && !known.count(req.method)) {
+          // httplib refuses a method it does not know before it reads the path.
+          const Response e = error_response(400, "bad_request",
+                                            "the request line could not be read: unknown method '" +
+                                                req.method.substr(0, 20) +
+                                                "' (use GET, POST, ...) or a malformed line");
+          res.set_content(e.body, e.content_type);
+          security_headers(req.path, res);
+          return httplib::Server::HandlerResponse::Handled;
+        }
+        const auto [code, message] = describe_status(res.status, max_body);
+        const Response e = error_response(res.status, code, message);
+        res.set_content(e.body, e.content_type);
+        security_headers(req.path, res);
+        return httplib::Server::HandlerResponse::Handled;
+      }));
   http.set_exception_handler(
       [](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
         std::string what = "unknown error";

@@ -57,7 +57,8 @@ StaticLookup resolve_static(const std::string& root, const std::string& raw_targ
     if (raw.find(bad) != std::string::npos)
       return refuse(StaticRefusal::bad_path, std::string("encoded '") + bad + "' in the path");
   }
-  if (path.empty() || path[0] != '/') return refuse(StaticRefusal::bad_path, "not an absolute path");
+  if (path.empty() || path[0] != '/')
+    return refuse(StaticRefusal::bad_path, "not an absolute path");
   if (path.size() > 1 && path[1] == '/')
     return refuse(StaticRefusal::bad_path, "empty path segment");
   for (unsigned char c : path) {
@@ -79,7 +80,8 @@ StaticLookup resolve_static(const std::string& root, const std::string& raw_targ
   if (ec) return refuse(StaticRefusal::not_found, "the static folder " + root + " is missing");
   const fs::path file_c = fs::canonical(root_c / rel_path, ec);
   if (ec) return refuse(StaticRefusal::not_found, "no such file");
-  if (!is_within(root_c, file_c)) return refuse(StaticRefusal::bad_path, "outside the static folder");
+  if (!is_within(root_c, file_c))
+    return refuse(StaticRefusal::bad_path, "outside the static folder");
   if (!fs::is_regular_file(file_c, ec)) return refuse(StaticRefusal::not_found, "not a file");
   StaticLookup out;
   out.file.path = file_c.string();

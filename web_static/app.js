@@ -1,0 +1,387 @@
+// The dashboard: #/ campaigns (list with live progress, submit form), #/campaigns/ID (runs,
+// effects, profiles, sensitivity), #/runs/HASH (bed height map, metrics, health).
+import { ApiError, getJSON, postJSON, token } from './api.js';
+import * as P from './plots.js';
+
+const app = document.getElementById('app');
+const FINISHED = new Set(['done', 'failed', 'cancelled']);
+const PLOT_CONFIG = { displaylogo: false, responsive: true };
+let view = 0; // bumped on every navigation: timers and fetches of an older view stop
+const timers = [];
+
+function el(tag, attrs = {}, ...children) {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (v == null || v === false) continue;
+    if (k === 'class') e.className = v;
+    else if (k === 'text') e.textContent = v;
+    else if (k.startsWith('on')) e.addEventListener(k.slice(2), v);
+    else if (k === 'dataset') Object.assign(e.dataset, v);
+    else e.setAttribute(k, v === true ? '' : v);
+  }
+  for (const c of children.flat()) if (c != null) e.append(c.nodeType ? c : document.createTextNode(String(c)));
+  return e;
+}
+
+function fmt(v, digits = 4) {
+  if (v == null) return '–';
+  if (typeof v !== 'number') return String(v);
+  if (v === 0) return '0';
+  const a = Math.abs(v);
+  return a >= 1e5 || a < 1e-3 ? v.toExponential(3) : Number(v.toPrecision(digits)).toString();
+}
+
+function statusBadge(s) {
+  return el('span', { class: `status ${s}`, text: s });
+}
+
+function ended(c) {
+  return c.total - c.queued - c.running;
+}
+
+function progressBar(c) {
+  const pct = c.total > 0 ? Math.floor((100 * ended(c)) / c.total) : 0;
+  const bar = el('div', { class: `bar${pct === 100 ? ' complete' : ''}${c.failed > 0 ? ' has-failed' : ''}`, role: 'progressbar',
+                          'aria-valuemin': 0, 'aria-valuemax': 100, 'aria-valuenow': pct, dataset: { campaign: c.id } },
+                 el('span'), el('em', { text: `${pct} % (${ended(c)}/${c.total})` }));
+  bar.firstChild.style.width = `${pct}%`;
+  return bar;
+}
+
+function eta(c) {
+  if (FINISHED.has(c.status)) return '';
+  return c.eta_s == null ? 'ETA ?' : `ETA ${Math.round(c.eta_s)} s`;
+}
+
+function every(ms, fn) {
+  const mine = view;
+  const tick = async () => {
+    if (mine !== view) return;
+    try {
+      await fn();
+    } catch (e) {
+      console.warn('refresh failed:', e.message);
+    }
+    if (mine === view) timers.push(setTimeout(tick, ms));
+  };
+  timers.push(setTimeout(tick, ms));
+}
+
+function showError(where, e) {
+  where.replaceChildren(el('div', { class: 'error', role: 'alert', text: e instanceof ApiError ? `${e.message} [${e.code}]` : String(e.message || e) }));
+}
+
+// A Plotly figure, or a sentence saying there is nothing to draw.
+async function plotInto(card, id, fig, emptyText, tall = false) {
+  card.replaceChildren();
+  if (!fig || !fig.data || !fig.data.length) {
+    card.append(el('div', { class: 'nodata', dataset: { plot: id, empty: 'true' }, text: emptyText }));
+    return;
+  }
+  const div = el('div', { class: `plot${tall ? ' tall' : ''}`, dataset: { plot: id } });
+  card.append(div);
+  await Plotly.newPlot(div, fig.data, fig.layout, PLOT_CONFIG);
+}
+
+async function plotGrid(container, figures, emptyText) {
+  container.replaceChildren();
+  if (!figures.length) {
+    container.append(el('div', { class: 'card' }, el('div', { class: 'nodata', dataset: { empty: 'true' }, text: emptyText })));
+    return;
+  }
+  const grid = el('div', { class: 'grid' });
+  container.append(grid);
+  for (const f of figures) {
+    const card = el('div', { class: 'card' });
+    grid.append(card);
+    await plotInto(card, f.id, f.fig, '');
+  }
+}
+
+// ---------------------------------------------------------------- campaigns page
+
+function defaultFactors(preset) {
+  if (!preset) return [];
+  if (preset.kind === 'function') return ['x1', 'x2', 'x3'].map((p) => ({ param: p, contact: '', levels: '-3, -1.5, 0, 1.5, 3', bounds: '-3.14159, 3.14159' }));
+  if (preset.kind === 'spreading') return [{ param: 'sliding_friction', contact: 'po/po', levels: '0.4, 0.7, 1.0', bounds: '0.2, 1.2' }];
+  const c = preset.scene.contact && preset.scene.contact['po/po'];
+  if (c && c.sliding_friction != null) return [{ param: 'sliding_friction', contact: 'all', levels: `${c.sliding_friction}`, bounds: '0.2, 1.2' }];
+  const numeric = Object.keys(preset.scene).find((k) => typeof preset.scene[k] === 'number' && !['seed', 'replicate'].includes(k));
+  return numeric ? [{ param: numeric, contact: '', levels: `${preset.scene[numeric]}`, bounds: '' }] : [];
+}
+
+function numbers(text) {
+  return text.split(',').map((s) => s.trim()).filter((s) => s !== '').map(Number);
+}
+
+function submitForm(info, onCreated) {
+  const presets = info.presets;
+  const state = { factors: [] };
+  const name = el('input', { name: 'name', required: true, size: 28 });
+  const preset = el('select', { name: 'preset' }, presets.map((p) => el('option', { value: p.name, text: `${p.name} (${p.kind})` })));
+  const design = el('select', { name: 'design' }, info.designs.map((d) => el('option', { value: d, text: d })));
+  const n = el('input', { name: 'n', type: 'number', min: 1, value: 64, size: 6 });
+  const r = el('input', { name: 'r', type: 'number', min: 1, value: 10, size: 6 });
+  const levels = el('input', { name: 'morris_levels', type: 'number', min: 2, step: 2, value: 4, size: 4 });
+  const seed = el('input', { name: 'seed', type: 'number', min: 0, value: 7, size: 6 });
+  const same = el('input', { name: 'same_initial_state', type: 'number', min: 1, value: 3, size: 4 });
+  const gen = el('input', { name: 'new_generation', type: 'number', min: 0, value: 0, size: 4 });
+  const everyPoint = el('input', { name: 'every_point', type: 'checkbox' });
+  const factorsBox = el('div');
+  const preview = el('textarea', { name: 'campaign_json', spellcheck: 'false', 'aria-label': 'campaign JSON' });
+  const message = el('div', { role: 'status' });
+  const paramList = el('datalist', { id: 'param-list' });
+
+  const currentPreset = () => presets.find((p) => p.name === preset.value);
+  const usesLevels = () => ['oat', 'full_factorial'].includes(design.value);
+
+  function build() {
+    const spec = { name: name.value, base: { preset: preset.value }, factors: [], design: { type: design.value } };
+    for (const f of state.factors) {
+      const out = { param: f.param };
+      if (f.contact) out.contact = f.contact;
+      if (usesLevels()) out.levels = numbers(f.levels);
+      else out.bounds = numbers(f.bounds);
+      spec.factors.push(out);
+    }
+    if (['lhs', 'sobol'].includes(design.value)) Object.assign(spec.design, { n: Number(n.value), seed: Number(seed.value) });
+    if (design.value === 'morris') Object.assign(spec.design, { r: Number(r.value), levels: Number(levels.value), seed: Number(seed.value) });
+    const rep = {};
+    if (Number(same.value) !== 1) rep.same_initial_state = Number(same.value);
+    if (Number(gen.value) !== 0) rep.new_generation = Number(gen.value);
+    if (everyPoint.checked) rep.every_point = true;
+    if (Object.keys(rep).length) spec.replicates = rep;
+    preview.value = JSON.stringify(spec, null, 2);
+  }
+
+  function drawFactors() {
+    factorsBox.replaceChildren();
+    state.factors.forEach((f, i) => {
+      const param = el('input', { value: f.param, list: 'param-list', size: 18, 'aria-label': `factor ${i + 1} parameter`, oninput: (e) => { f.param = e.target.value; build(); } });
+      const contact = el('select', { 'aria-label': `factor ${i + 1} contact`, onchange: (e) => { f.contact = e.target.value; build(); } },
+                         el('option', { value: '', text: '(no contact)' }), info.contacts.map((c) => el('option', { value: c, text: c, selected: c === f.contact })));
+      const values = el('input', { value: usesLevels() ? f.levels : f.bounds, size: 28, 'aria-label': `factor ${i + 1} ${usesLevels() ? 'levels' : 'bounds'}`,
+                                    oninput: (e) => { if (usesLevels()) f.levels = e.target.value; else f.bounds = e.target.value; build(); } });
+      const remove = el('button', { type: 'button', class: 'secondary', text: '−', title: 'remove factor', onclick: () => { state.factors.splice(i, 1); drawFactors(); build(); } });
+      factorsBox.append(el('div', { class: 'factor-row' }, el('label', {}, 'parameter', param), el('label', {}, 'contact', contact),
+                           el('label', {}, usesLevels() ? 'levels (comma-separated)' : 'bounds: lo, hi', values), remove));
+    });
+  }
+
+  function resetForPreset() {
+    const p = currentPreset();
+    state.factors = defaultFactors(p);
+    const fields = Object.keys(p.scene).filter((k) => typeof p.scene[k] === 'number' && !['seed', 'replicate'].includes(k));
+    paramList.replaceChildren(...info.contact_params.concat(fields).map((v) => el('option', { value: v })));
+    name.value = `${p.name}-${design.value}-${new Date().toISOString().slice(11, 19).replaceAll(':', '')}`;
+    drawFactors();
+    build();
+  }
+
+  const form = el('form', { class: 'submit', 'aria-label': 'submit a campaign', onsubmit: async (e) => {
+    e.preventDefault();
+    message.replaceChildren(el('span', { class: 'muted', text: 'Submitting…' }));
+    try {
+      const res = await postJSON('api/campaigns', preview.value);
+      message.replaceChildren(el('span', { class: 'ok', text: res.created ? `Campaign ${res.id} created (${res.total} runs).` : `Same file as campaign ${res.id}.` }));
+      onCreated(res);
+    } catch (err) {
+      showError(message, err);
+    }
+  } },
+  el('fieldset', {}, el('label', {}, 'name', name), el('label', {}, 'preset', preset), el('label', {}, 'design', design),
+     el('label', {}, 'n (lhs, sobol)', n), el('label', {}, 'r (morris)', r), el('label', {}, 'levels (morris)', levels), el('label', {}, 'seed', seed)),
+  el('fieldset', {}, el('label', {}, 'same initial state', same), el('label', {}, 'new generations', gen), el('label', {}, 'every point', everyPoint)),
+  el('h3', { text: 'Factors' }), factorsBox, paramList,
+  el('p', {}, el('button', { type: 'button', class: 'secondary', text: '+ factor', onclick: () => { state.factors.push({ param: '', contact: '', levels: '', bounds: '' }); drawFactors(); build(); } })),
+  el('h3', { text: 'Campaign file (edit freely before submitting)' }), preview,
+  el('p', {}, el('button', { type: 'submit', text: 'Submit campaign' })), message);
+
+  form.addEventListener('input', (e) => { if (e.target !== preview) build(); });
+  preset.addEventListener('change', resetForPreset);
+  design.addEventListener('change', () => { drawFactors(); build(); });
+  resetForPreset();
+  return form;
+}
+
+function campaignRows(list) {
+  return list.map((c) => el('tr', { dataset: { campaign: c.id } },
+    el('td', { class: 'num', text: c.id }),
+    el('td', {}, el('a', { href: `#/campaigns/${c.id}`, text: c.name })),
+    el('td', { text: c.design }),
+    el('td', { text: c.base_preset || '(scene)' }),
+    el('td', {}, statusBadge(c.status)),
+    el('td', {}, progressBar(c)),
+    el('td', { class: 'num', text: `${c.done} / ${c.failed} / ${c.unstable}` }),
+    el('td', { text: eta(c) })));
+}
+
+async function campaignsPage() {
+  const [list, info] = await Promise.all([getJSON('api/campaigns'), getJSON('api/presets')]);
+  const tbody = el('tbody', {}, campaignRows(list));
+  const empty = el('p', { class: 'muted', text: 'No campaign yet: submit one below.', hidden: list.length > 0 });
+  const table = el('table', { 'aria-label': 'campaigns' },
+    el('thead', {}, el('tr', {}, ['id', 'name', 'design', 'preset', 'status', 'progress', 'done / failed / unstable', ''].map((h) => el('th', { text: h })))), tbody);
+  app.replaceChildren(el('h1', { text: 'Campaigns' }), empty, el('div', { class: 'table-wrap' }, table),
+    el('h2', { text: 'Submit a campaign' }), submitForm(info, (c) => { location.hash = `#/campaigns/${c.id}`; }));
+  document.body.dataset.ready = 'campaigns';
+  every(1000, async () => {
+    const now = await getJSON('api/campaigns');
+    tbody.replaceChildren(...campaignRows(now));
+    empty.hidden = now.length > 0;
+  });
+}
+
+// ---------------------------------------------------------------- campaign page
+
+function runsTable(runsBody, metrics) {
+  const factors = runsBody.factors;
+  const head = ['point', 'replicate', 'status', ...factors, ...metrics, 'run'];
+  const rows = runsBody.runs.map((r) => el('tr', {},
+    el('td', { class: 'num', text: r.point_index }),
+    el('td', { text: r.replicate_kind === 'none' ? '–' : `${r.replicate_kind} ${r.replicate_index}` }),
+    el('td', { title: r.reason || '' }, statusBadge(r.status)),
+    factors.map((f) => el('td', { class: 'num', text: fmt(r.factors ? r.factors[f] : null) })),
+    metrics.map((m) => el('td', { class: 'num', text: fmt(r.metrics[m]) })),
+    el('td', {}, el('a', { href: `#/runs/${r.run_hash}`, text: r.run_hash.slice(0, 10) }))));
+  return el('div', { class: 'table-wrap' }, el('table', { 'aria-label': 'runs' },
+    el('thead', {}, el('tr', {}, head.map((h) => el('th', { text: h })))), el('tbody', {}, rows)));
+}
+
+async function campaignPage(id) {
+  const mine = view;
+  const header = el('div');
+  const runsBox = el('div');
+  const effectsBox = el('div');
+  const d43Box = el('div', { class: 'card' });
+  const raBox = el('div', { class: 'card' });
+  const sensBox = el('div');
+  const eventsBox = el('div', { class: 'events' });
+  app.replaceChildren(header,
+    el('h2', { text: 'Runs' }), runsBox,
+    el('h2', { text: 'Metrics against factor levels' }), effectsBox,
+    el('h2', { text: 'D43 along the bed' }), d43Box,
+    el('h2', { text: 'Recoating angles over blade travel' }), raBox,
+    el('h2', { text: 'Sensitivity' }), sensBox,
+    el('h2', { text: 'Recent events' }), eventsBox);
+
+  let lastKey = '';
+  async function refresh() {
+    const c = await getJSON(`api/campaigns/${id}`);
+    if (mine !== view) return;
+    header.replaceChildren(el('h1', {}, `Campaign ${c.id}: ${c.name} `, statusBadge(c.status)),
+      el('div', { class: 'summary' }, progressBar(c),
+        el('span', { text: `${c.total} runs: ${c.done} done, ${c.running} running, ${c.queued} queued, ${c.failed} failed, ${c.unstable} unstable, ${c.cancelled} cancelled` }),
+        el('span', { class: 'muted', text: `${c.design} design · ${c.factors.join(', ')} · ${eta(c)}` }),
+        el('a', { href: `api/campaigns/${c.id}/results.csv`, download: `campaign-${c.id}-results.csv`, text: 'results.csv' }),
+        FINISHED.has(c.status) ? null : el('button', { class: 'danger', text: 'Cancel', onclick: async (e) => {
+          e.target.disabled = true;
+          try { await postJSON(`api/campaigns/${c.id}/cancel`, {}); } catch (err) { showError(eventsBox, err); }
+          lastKey = '';
+          await refresh();
+        } })));
+    eventsBox.replaceChildren(...c.events.slice().reverse().map((e) => el('div', {},
+      el('span', { class: 'muted', text: new Date(e.ts * 1000).toLocaleTimeString() }), ` ${e.kind} `, e.message || '')));
+    // Tables and plots only change when a run ends.
+    const key = `${c.status}:${ended(c)}:${c.done}`;
+    if (key === lastKey) return;
+    lastKey = key;
+    const withSeries = c.base_preset !== 'function';
+    const [runs, report] = await Promise.all([
+      getJSON(`api/campaigns/${id}/runs${withSeries ? '?series=D43_profile,RA_series' : ''}`),
+      getJSON(`api/campaigns/${id}/sensitivity`)]);
+    if (mine !== view) return;
+    const metrics = P.metricsToShow(runs.metric_keys, c.metrics);
+    runsBox.replaceChildren(runsTable(runs, metrics));
+
+    const effects = report.oat ? P.oatEffectFigures(report.oat, metrics) : P.scatterFigures(runs.runs, runs.factors, metrics);
+    await plotGrid(effectsBox, effects, 'No finished run has these metrics yet.');
+    await plotInto(d43Box, 'd43', P.d43Figure(runs.runs), 'No D43_profile in this campaign\'s runs (only spreading scenes record one).');
+    await plotInto(raBox, 'ra', P.raFigure(runs.runs), 'No RA_series in this campaign\'s runs (only spreading scenes record one).', true);
+
+    const sens = [];
+    for (const [m, by] of Object.entries(report.oat || {})) sens.push({ id: `oat-rank:${m}`, fig: P.oatRankFigure(m, by) });
+    for (const [m, by] of Object.entries(report.morris || {})) sens.push({ id: `morris:${m}`, fig: P.morrisFigure(m, by) });
+    for (const [m, by] of Object.entries(report.sobol || {})) sens.push({ id: `sobol:${m}`, fig: P.sobolFigure(m, by) });
+    const usable = sens.filter((s) => s.fig);
+    const designNote = ['lhs', 'full_factorial'].includes(c.design) ? `A ${c.design} design has no sensitivity analysis; its values are in results.csv.` : 'No sensitivity result yet.';
+    await plotGrid(sensBox, usable, designNote);
+    if (report.notes && report.notes.length) sensBox.append(el('ul', { class: 'muted' }, report.notes.map((n) => el('li', { text: n }))));
+    if (mine === view) document.body.dataset.ready = `campaign:${id}:${c.status}:${c.done}`;
+  }
+  await refresh();
+  every(1500, async () => {
+    const status = header.querySelector('.status');
+    if (status && FINISHED.has(status.textContent) && lastKey.startsWith(status.textContent)) return;
+    await refresh();
+  });
+}
+
+// ---------------------------------------------------------------- run page
+
+const HEALTH_KEYS = ['max_overlap_ratio', 'blade_force_max_N', 'blade_force_mean_N', 'particles_generated', 'particles_deposited',
+  'particles_in_heap', 'particles_removed', 'empty_boxes'];
+
+function kv(pairs) {
+  return el('dl', { class: 'kv' }, pairs.flatMap(([k, v]) => [el('dt', { text: k }), el('dd', { text: fmt(v, 6) })]));
+}
+
+async function runPage(hash) {
+  const run = await getJSON(`api/runs/${hash}`);
+  const timings = run.series.timings || {};
+  const metrics = Object.entries(run.metrics).filter(([k]) => !HEALTH_KEYS.includes(k));
+  const health = HEALTH_KEYS.filter((k) => k in run.metrics).map((k) => [k, run.metrics[k]]);
+  for (const k of ['particles', 'steps', 'dt_s', 'wall_time_s', 'particle_steps_per_s']) if (timings[k] != null) health.push([k, timings[k]]);
+  const hmap = el('div', { class: 'card' });
+  const phimap = el('div', { class: 'card' });
+  app.replaceChildren(
+    el('h1', {}, `Run ${hash.slice(0, 12)}… `, statusBadge(run.status)),
+    el('p', { class: 'muted', text: `${run.scene.kind || ''} scene, seed ${run.scene.seed ?? run.seed}, replicate ${run.scene.replicate ?? 0}, ${run.attempts} attempt(s)${run.reason ? ` — ${run.reason}` : ''}` }),
+    el('h2', { text: 'Bed height map' }), hmap,
+    el('h2', { text: 'Bed density map' }), phimap,
+    el('div', { class: 'grid' },
+      el('div', {}, el('h2', { text: 'Health' }), health.length ? kv(health) : el('p', { class: 'nodata', text: 'No health values recorded.' })),
+      el('div', {}, el('h2', { text: 'Metrics' }), metrics.length ? kv(metrics) : el('p', { class: 'nodata', text: 'No numeric metric.' }))),
+    el('h2', { text: 'Resolved scene' }), el('details', {}, el('summary', { text: 'scene JSON' }), el('pre', { class: 'scene', text: JSON.stringify(run.scene, null, 2) })));
+  await plotInto(hmap, 'hmap', P.gridFigure(run.series.H_map_um, 'Local bed height H (µm)', 'H (µm)'), 'No H_map_um in this run (only spreading scenes record the bed).', true);
+  await plotInto(phimap, 'phimap', P.gridFigure(run.series.phi_map, 'Local packing fraction φ', 'φ'), 'No phi_map in this run.', true);
+  document.body.dataset.ready = `run:${hash}`;
+}
+
+// ---------------------------------------------------------------- shell
+
+async function header() {
+  try {
+    const h = await getJSON('api/health');
+    document.getElementById('health').textContent = `v${h.version} · ${h.workers} workers · ${h.active_campaign ? `running campaign ${h.active_campaign}` : 'idle'}`;
+    const box = document.getElementById('token-box');
+    box.hidden = !h.auth_required;
+    const input = document.getElementById('token');
+    input.value = token.get();
+    input.onchange = () => token.set(input.value);
+  } catch (e) {
+    document.getElementById('health').textContent = `API unreachable: ${e.message}`;
+  }
+}
+
+async function route() {
+  view += 1;
+  while (timers.length) clearTimeout(timers.pop());
+  delete document.body.dataset.ready;
+  const hash = location.hash || '#/';
+  let m;
+  try {
+    if (typeof Plotly === 'undefined') throw new Error('Plotly is missing: run scripts/setup.sh (it installs web_static/node_modules).');
+    if ((m = hash.match(/^#\/campaigns\/(\d+)$/))) await campaignPage(Number(m[1]));
+    else if ((m = hash.match(/^#\/runs\/([0-9a-f]{64})$/))) await runPage(m[1]);
+    else await campaignsPage();
+  } catch (e) {
+    showError(app, e);
+    document.body.dataset.ready = 'error';
+  }
+}
+
+window.addEventListener('hashchange', route);
+header();
+setInterval(header, 5000);
+route();

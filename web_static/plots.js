@@ -1,0 +1,231 @@
+// Figures of the dashboard as plain data: each builder returns {data, layout} for Plotly, or
+// null when the campaign or run has nothing to draw (the page then says so).
+
+export const CONTACT_COLOURS = { 'po/po': '#1f77b4', 'po/pl': '#ff7f0e', 'po/bl': '#2ca02c', all: '#9467bd', '': '#3d4a5c' };
+const PALETTE = ['#1f77b4', '#ff7f0e', '#2ca02c', '#d62728', '#9467bd', '#8c564b', '#e377c2', '#7f7f7f', '#bcbd22', '#17becf'];
+export const KEY_METRICS = ['H_mean_um', 'phi_mean', 'RA_attack_deg', 'RA_HL_deg', 'y'];
+
+export function splitFactor(name) {
+  const at = name.indexOf('@');
+  return at < 0 ? { param: name, contact: '' } : { param: name.slice(0, at), contact: name.slice(at + 1) };
+}
+
+export function colourAt(i) {
+  return PALETTE[i % PALETTE.length];
+}
+
+function rgba(hex, alpha) {
+  const n = parseInt(hex.slice(1), 16);
+  return `rgba(${(n >> 16) & 255}, ${(n >> 8) & 255}, ${n & 255}, ${alpha})`;
+}
+
+function baseLayout(title, xTitle, yTitle) {
+  return {
+    title: { text: title, font: { size: 13 } },
+    margin: { l: 60, r: 15, t: 40, b: 45 },
+    xaxis: { title: { text: xTitle }, zeroline: false },
+    yaxis: { title: { text: yTitle }, zeroline: false },
+    legend: { orientation: 'h', y: -0.22 },
+    paper_bgcolor: '#fff',
+    plot_bgcolor: '#fff',
+  };
+}
+
+// Metrics to draw: the key ones present, else the campaign's own list, else the first few.
+export function metricsToShow(available, specMetrics) {
+  const key = KEY_METRICS.filter((m) => available.includes(m));
+  if (key.length) return key;
+  const asked = (specMetrics || []).filter((m) => available.includes(m));
+  return asked.length ? asked : available.slice(0, 4);
+}
+
+// OAT: one figure per (metric, parameter), one series per contact type, replicate std as bars.
+export function oatEffectFigures(oat, metrics) {
+  const out = [];
+  for (const metric of metrics) {
+    const byFactor = oat[metric];
+    if (!byFactor) continue;
+    const groups = new Map();
+    for (const name of Object.keys(byFactor)) {
+      const { param, contact } = splitFactor(name);
+      if (!groups.has(param)) groups.set(param, []);
+      groups.get(param).push({ name, contact, e: byFactor[name] });
+    }
+    for (const [param, factors] of groups) {
+      const data = factors.map((f) => ({
+        type: 'scatter',
+        mode: 'lines+markers',
+        name: f.contact || param,
+        x: f.e.levels,
+        y: f.e.mean,
+        error_y: { type: 'data', array: f.e.std.map((s) => (s == null ? 0 : s)), visible: true, thickness: 1.2 },
+        line: { color: CONTACT_COLOURS[f.contact] ?? CONTACT_COLOURS[''] },
+        marker: { size: 7 },
+      }));
+      out.push({ id: `effect:${metric}:${param}`, fig: { data, layout: baseLayout(`${metric} against ${param}`, param, metric) } });
+    }
+  }
+  return out;
+}
+
+// Sampling designs: the metric against each factor's value, one point per run.
+export function scatterFigures(runs, factors, metrics) {
+  const done = runs.filter((r) => r.status === 'done');
+  const out = [];
+  for (const metric of metrics) {
+    for (const f of factors) {
+      const pts = done.filter((r) => r.metrics[metric] != null && r.factors && r.factors[f] != null);
+      if (!pts.length) continue;
+      const { contact } = splitFactor(f);
+      out.push({
+        id: `scatter:${metric}:${f}`,
+        fig: {
+          data: [{ type: 'scatter', mode: 'markers', name: f, x: pts.map((r) => r.factors[f]), y: pts.map((r) => r.metrics[metric]),
+                   marker: { size: 5, opacity: 0.7, color: CONTACT_COLOURS[contact] ?? CONTACT_COLOURS[''] } }],
+          layout: baseLayout(`${metric} against ${f}`, f, metric),
+        },
+      });
+    }
+  }
+  return out;
+}
+
+// Label of a design point: what differs from the reference point (OAT's point 0).
+export function pointLabels(runs) {
+  const byPoint = new Map();
+  for (const r of runs) if (!byPoint.has(r.point_index)) byPoint.set(r.point_index, r.factors || {});
+  const ref = byPoint.get(0) || {};
+  const labels = new Map();
+  for (const [p, f] of byPoint) {
+    const diff = Object.keys(f).filter((k) => f[k] !== ref[k]).map((k) => `${k}=${f[k]}`);
+    labels.set(p, p === 0 ? 'reference' : diff.length ? diff.join(', ') : `point ${p}`);
+  }
+  return labels;
+}
+
+function byPointWith(runs, key) {
+  const groups = new Map();
+  for (const r of runs) {
+    const s = r.series && r.series[key];
+    if (!Array.isArray(s) || !s.length) continue;
+    if (!groups.has(r.point_index)) groups.set(r.point_index, []);
+    groups.get(r.point_index).push({ run: r, series: s });
+  }
+  return groups;
+}
+
+// D43 along the bed: per point the replicates' mean, and their min-max band where there are
+// several.
+export function d43Figure(runs) {
+  const groups = byPointWith(runs, 'D43_profile');
+  if (!groups.size) return null;
+  const labels = pointLabels(runs);
+  const data = [];
+  let i = 0;
+  for (const [p, members] of [...groups].sort((a, b) => a[0] - b[0])) {
+    const colour = colourAt(i++);
+    const at = new Map();
+    for (const { series } of members) {
+      for (const b of series) {
+        if (b.x_mm == null || b.d43_um == null) continue;
+        const k = Number(b.x_mm).toFixed(6);
+        if (!at.has(k)) at.set(k, { x: Number(b.x_mm), v: [] });
+        at.get(k).v.push(b.d43_um);
+      }
+    }
+    const bins = [...at.values()].sort((a, b) => a.x - b.x);
+    if (!bins.length) continue;
+    const xs = bins.map((b) => b.x);
+    const mean = bins.map((b) => b.v.reduce((s, v) => s + v, 0) / b.v.length);
+    if (members.length > 1) {
+      const lo = bins.map((b) => Math.min(...b.v));
+      const hi = bins.map((b) => Math.max(...b.v));
+      data.push({ type: 'scatter', mode: 'lines', name: `${labels.get(p)} min–max (${members.length} runs)`,
+                  x: xs.concat([...xs].reverse()), y: hi.concat([...lo].reverse()), fill: 'toself',
+                  fillcolor: rgba(colour, 0.18), line: { width: 0, color: colour }, hoverinfo: 'skip', legendgroup: `p${p}` });
+    }
+    data.push({ type: 'scatter', mode: 'lines+markers', name: `${labels.get(p)}${members.length > 1 ? ' (mean)' : ''}`,
+                x: xs, y: mean, line: { color: colour }, legendgroup: `p${p}` });
+  }
+  if (!data.length) return null;
+  return { data, layout: baseLayout('D43 along the bed', 'x (mm)', 'D43 (µm)') };
+}
+
+// Recoating angles over the blade's travel: attack (solid) and H/L (dashed), per run.
+export function raFigure(runs) {
+  const groups = byPointWith(runs, 'RA_series');
+  if (!groups.size) return null;
+  const labels = pointLabels(runs);
+  const data = [];
+  let i = 0;
+  for (const [p, members] of [...groups].sort((a, b) => a[0] - b[0])) {
+    const colour = colourAt(i++);
+    for (const { run, series } of members) {
+      const rep = run.replicate_kind === 'none' ? '' : ` ${run.replicate_kind} ${run.replicate_index}`;
+      const x = series.map((s) => (s.blade_fraction != null ? s.blade_fraction * 100 : null));
+      data.push({ type: 'scatter', mode: 'lines+markers', name: `RA_attack ${labels.get(p)}${rep}`, x,
+                  y: series.map((s) => s.RA_attack_deg ?? null), line: { color: colour }, legendgroup: `p${p}` });
+      data.push({ type: 'scatter', mode: 'lines+markers', name: `RA_HL ${labels.get(p)}${rep}`, x,
+                  y: series.map((s) => s.RA_HL_deg ?? null), line: { color: colour, dash: 'dash' },
+                  marker: { symbol: 'square' }, legendgroup: `p${p}` });
+    }
+  }
+  return { data, layout: baseLayout('Recoating angles over blade travel', 'blade travel over the plate (%)', 'angle (°)') };
+}
+
+// OAT ranking: effect (max - min of the level means) by factor, against twice the noise.
+export function oatRankFigure(metric, byFactor) {
+  const rows = Object.entries(byFactor).filter(([, e]) => e.effect != null).sort((a, b) => a[1].effect - b[1].effect);
+  if (!rows.length) return null;
+  const data = [{ type: 'bar', orientation: 'h', name: 'effect', y: rows.map(([n]) => n), x: rows.map(([, e]) => e.effect),
+                  marker: { color: rows.map(([, e]) => (e.within_noise ? '#b8c0cc' : '#24476b')) } }];
+  const noisy = rows.filter(([, e]) => e.noise_std != null);
+  if (noisy.length) {
+    data.push({ type: 'scatter', mode: 'markers', name: '2 × noise std', y: noisy.map(([n]) => n),
+                x: noisy.map(([, e]) => 2 * e.noise_std), marker: { symbol: 'line-ns-open', size: 18, color: '#c0392b', line: { width: 3 } } });
+  }
+  const layout = baseLayout(`OAT effect on ${metric} (grey: within noise)`, `effect on ${metric}`, '');
+  layout.margin.l = 150;
+  layout.margin.b = 75;
+  layout.legend.y = -0.35;
+  return { data, layout };
+}
+
+export function morrisFigure(metric, byFactor) {
+  const rows = Object.entries(byFactor).filter(([, e]) => e.mu_star != null);
+  if (!rows.length) return null;
+  const data = [{ type: 'scatter', mode: 'markers+text', name: 'factors', text: rows.map(([n]) => n), textposition: 'top center',
+                  x: rows.map(([, e]) => e.mu_star), y: rows.map(([, e]) => e.sigma ?? 0),
+                  error_x: { type: 'data', array: rows.map(([, e]) => e.mu_star_conf ?? 0), visible: true },
+                  marker: { size: 10, color: '#24476b' } }];
+  return { data, layout: baseLayout(`Morris on ${metric}`, 'μ* (mean |elementary effect|)', 'σ') };
+}
+
+export function sobolFigure(metric, byFactor) {
+  const rows = Object.entries(byFactor).filter(([, e]) => e.ST != null || e.S1 != null).sort((a, b) => (b[1].ST ?? 0) - (a[1].ST ?? 0));
+  if (!rows.length) return null;
+  const names = rows.map(([n]) => n);
+  const data = [
+    { type: 'bar', name: 'S1', x: names, y: rows.map(([, e]) => e.S1), error_y: { type: 'data', array: rows.map(([, e]) => e.S1_conf ?? 0), visible: true }, marker: { color: '#5b8fc7' } },
+    { type: 'bar', name: 'ST', x: names, y: rows.map(([, e]) => e.ST), error_y: { type: 'data', array: rows.map(([, e]) => e.ST_conf ?? 0), visible: true }, marker: { color: '#24476b' } },
+  ];
+  const layout = baseLayout(`Sobol indices of ${metric}`, '', 'index');
+  layout.barmode = 'group';
+  return { data, layout };
+}
+
+// A row-major grid {nx, ny, values, box_um, x0_um, y0_um} as a heatmap.
+export function gridFigure(grid, title, unit) {
+  if (!grid || !Array.isArray(grid.values) || !grid.nx || !grid.ny || grid.values.length < grid.nx * grid.ny) return null;
+  const box = (grid.box_um ?? 1) / 1000;
+  const z = [];
+  for (let iy = 0; iy < grid.ny; ++iy) z.push(grid.values.slice(iy * grid.nx, (iy + 1) * grid.nx));
+  // Cell centres by origin and step: a single row or column still gets its true size.
+  const x0 = (grid.x0_um ?? 0) / 1000 + box / 2;
+  const y0 = (grid.y0_um ?? 0) / 1000 + box / 2;
+  const layout = baseLayout(title, 'x (mm)', 'y (mm)');
+  // True aspect (square boxes); the plot area shrinks to fit rather than stretching the bed.
+  Object.assign(layout.xaxis, { constrain: 'domain' });
+  Object.assign(layout.yaxis, { scaleanchor: 'x', constrain: 'domain' });
+  return { data: [{ type: 'heatmap', x0, dx: box, y0, dy: box, z, colorscale: 'Viridis', colorbar: { title: { text: unit } } }], layout };
+}
