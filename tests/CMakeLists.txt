@@ -29,12 +29,14 @@ if(NOT SS_ENGINE_ONLY AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/browser/run.sh)
   set_tests_properties(browser_dashboard PROPERTIES TIMEOUT 600)
 endif()
 
-# The peer benchmark's pipeline, at toy size (no timing assertions): pour, data file, our
-# runs, and LAMMPS/LIGGGHTS runs where those are installed (experiments/bench/run.sh installs them).
-add_test(NAME bench_smoke COMMAND bash ${PROJECT_SOURCE_DIR}/experiments/bench/smoke.sh)
-set_tests_properties(bench_smoke PROPERTIES TIMEOUT 600
-  ENVIRONMENT "SPREADSENSE_NO_BUILD=1;SPREADSENSE_BUILD_DIR=${PROJECT_BINARY_DIR}")
+if(NOT SS_ENGINE_ONLY)
+  # The peer benchmark's pipeline, at toy size (no timing assertions): pour, data file, our
+  # runs, and LAMMPS/LIGGGHTS runs where those are installed (experiments/bench/run.sh installs them).
+  add_test(NAME bench_smoke COMMAND bash ${PROJECT_SOURCE_DIR}/experiments/bench/smoke.sh)
+  set_tests_properties(bench_smoke PROPERTIES TIMEOUT 600
+    ENVIRONMENT "SPREADSENSE_NO_BUILD=1;SPREADSENSE_BUILD_DIR=${PROJECT_BINARY_DIR}")
 
-# The reference OAT design at smoke fidelity, end to end on local workers (about a minute).
-add_test(NAME campaign_smoke COMMAND bash ${PROJECT_SOURCE_DIR}/tests/campaign_smoke.sh $<TARGET_FILE:spreadsense>)
-set_tests_properties(campaign_smoke PROPERTIES TIMEOUT 900)
+  # The reference OAT design at smoke fidelity, end to end on local workers (about a minute).
+  add_test(NAME campaign_smoke COMMAND bash ${PROJECT_SOURCE_DIR}/tests/campaign_smoke.sh $<TARGET_FILE:spreadsense>)
+  set_tests_properties(campaign_smoke PROPERTIES TIMEOUT 900)
+endif()
