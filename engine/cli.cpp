@@ -78,6 +78,18 @@ int exit_code_for(RunStatus s) {
   return kExitFailure;
 }
 
+// `--threads N` of sim and worker: an integer in [1, 256], else a message naming the command.
+bool parse_threads(const char* cmd, const std::string& v, int& threads) {
+  char* end = nullptr;
+  const long t = std::strtol(v.c_str(), &end, 10);
+  if (v.empty() || !end || *end || t < 1 || t > 256) {
+    std::cerr << "spreadsense " << cmd << ": --threads must be an integer in [1, 256], got \"" << v << "\"\n";
+    return false;
+  }
+  threads = static_cast<int>(t);
+  return true;
+}
+
 json parse_json_text(const std::string& text, const std::string& source) {
   try {
     return json::parse(text);
@@ -144,14 +156,7 @@ int cmd_sim(const std::vector<std::string>& args) {
     const std::string& a = args[i];
     if (a == "--out" && i + 1 < args.size()) out_dir = args[++i];
     else if (a == "--threads" && i + 1 < args.size()) {
-      const std::string v = args[++i];
-      char* end = nullptr;
-      const long t = std::strtol(v.c_str(), &end, 10);
-      if (!end || *end || t < 1 || t > 256) {
-        std::cerr << "spreadsense sim: --threads must be an integer in [1, 256], got \"" << v << "\"\n";
-        return kExitInvalid;
-      }
-      threads = static_cast<int>(t);
+      if (!parse_threads("sim", args[++i], threads)) return kExitInvalid;
     } else if (a == "--quiet") quiet = true;
     else if (!a.empty() && a[0] != '-' && scene_path.empty()) scene_path = a;
     else {
@@ -202,13 +207,7 @@ int cmd_worker(const std::vector<std::string>& args) {
     if (args[i] == "--job" && i + 1 < args.size()) job = args[++i];
     else if (args[i] == "--out" && i + 1 < args.size()) out_dir = args[++i];
     else if (args[i] == "--threads" && i + 1 < args.size()) {
-      char* end = nullptr;
-      const long t = std::strtol(args[++i].c_str(), &end, 10);
-      if (!end || *end || t < 1 || t > 256) {
-        std::cerr << "spreadsense worker: --threads must be an integer in [1, 256]\n";
-        return kExitInvalid;
-      }
-      threads = static_cast<int>(t);
+      if (!parse_threads("worker", args[++i], threads)) return kExitInvalid;
     } else {
       std::cerr << "usage: spreadsense worker --job FILE --out DIR [--threads N]\n";
       return kExitInvalid;
