@@ -17,6 +17,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <limits>
 #include <numbers>
 
@@ -27,6 +29,7 @@
 #include "engine/generation.hpp"
 #include "engine/scenes/common_presets.hpp"
 #include "engine/scenes/packing_state.hpp"
+#include "engine/vtk_writer.hpp"
 
 namespace ss {
 namespace {
@@ -270,6 +273,25 @@ Result SpreadingScene::run(const RunOptions& opts) {
     sys.remove_particles(out);
     removed += out.size();
   };
+  // VTK snapshots at the steps nearest the requested times, only with an output directory.
+  std::vector<int64_t> snap_steps;
+  for (double t : P.vtk_times) snap_steps.push_back(std::llround(t / dt));
+  std::vector<VtkSnapshot> snapshots;
+  size_t next_snap = 0;
+  if (!snap_steps.empty() && !opts.out_dir.empty())
+    std::filesystem::create_directories(opts.out_dir + "/snapshots");
+  auto take_snapshots = [&] {
+    while (next_snap < snap_steps.size() && sys.steps() >= snap_steps[next_snap]) {
+      if (!opts.out_dir.empty()) {
+        char name[64];
+        std::snprintf(name, sizeof name, "particles_%04zu.vtp", next_snap);
+        write_vtp(opts.out_dir + "/snapshots/" + name, sys.particles(), sys.time());
+        snapshots.push_back({sys.time(), name});
+        write_pvd(opts.out_dir + "/snapshots/particles.pvd", snapshots);
+      }
+      ++next_snap;
+    }
+  };
   // Advances up to n steps; false once the run must stop (unstable or cancelled).
   auto advance = [&](int64_t n, const char* phase) {
     const double np = static_cast<double>(sys.particles().size());
@@ -277,12 +299,17 @@ Result SpreadingScene::run(const RunOptions& opts) {
     done += k;
     particle_steps += np * static_cast<double>(k);
     if (sys.steps() % P.removal_interval == 0 || k < n) remove_escaped();
+    take_snapshots();
     prog.update(phase, sys.time(), static_cast<double>(done) / static_cast<double>(planned), done);
     if (prog.cancelled()) sys.set_status(RunStatus::Cancelled, "cancelled");
     return sys.status() == RunStatus::Ok;
   };
+  take_snapshots();  // a snapshot at t = 0 is the generated powder
   auto chunk_to_boundary = [&](int64_t left) {
-    return std::min<int64_t>(left, P.removal_interval - sys.steps() % P.removal_interval);
+    int64_t n = std::min<int64_t>(left, P.removal_interval - sys.steps() % P.removal_interval);
+    if (next_snap < snap_steps.size() && snap_steps[next_snap] > sys.steps())
+      n = std::min<int64_t>(n, snap_steps[next_snap] - sys.steps());
+    return n;
   };
 
   // Release (free fall of the highest particle onto the feeding plate) and rest, both counted
@@ -372,6 +399,7 @@ Result SpreadingScene::run(const RunOptions& opts) {
     ++k_spread, ++done;
     particle_steps += np;
     if (sys.status() != RunStatus::Ok) break;
+    take_snapshots();
     const BoxWall& b = sys.walls()[blade_w];
     const double front = b.hi.x;
     if (P.record_blade_force) {
@@ -536,6 +564,16 @@ Result SpreadingScene::run(const RunOptions& opts) {
   }
   const double t_analysis = wall_clock() - t_an0;
   if (!opts.out_dir.empty()) save_packing_state(opts.out_dir + "/final_state.data", sys);
+  if (!P.vtk_times.empty()) {
+    json snaps = json::array();
+    for (const auto& s : snapshots)
+      snaps.push_back({{"t_ms", s.time_s * 1e3}, {"file", "snapshots/" + s.file}});
+    res.series["vtk_snapshots"] = snaps;
+    if (snapshots.size() < P.vtk_times.size())
+      res.series["vtk_snapshots_skipped"] =
+          opts.out_dir.empty() ? "no output directory: snapshots are written only with --out"
+                               : "the run ended before the later snapshot times";
+  }
 
   const double wall = wall_clock() - wall0;
   finish_result(res, sys, wall, done);
@@ -606,6 +644,16 @@ std::unique_ptr<Scene> parse_spreading(ObjectReader& r) {
   P.flow_snapshot_fraction = r.number_or("flow_snapshot_fraction", 0.5, 0.0, 1.0);
   P.blade_force_points = static_cast<int>(r.integer_or("blade_force_points", 400, 1, 1000000));
   P.removal_interval = r.integer_or("removal_interval_steps", 200, 1, 1000000);
+  if (r.has("vtk_snapshots_ms")) {
+    P.vtk_times = r.numbers("vtk_snapshots_ms", 0, 1000, 0.0, 1e5);
+    for (size_t k = 1; k < P.vtk_times.size(); ++k)
+      if (!(P.vtk_times[k] > P.vtk_times[k - 1]))
+        throw InputError(r.path_of("vtk_snapshots_ms") + "[" + std::to_string(k) + "]",
+                         "snapshot times must increase strictly, got " +
+                             format_number(P.vtk_times[k]) + " after " +
+                             format_number(P.vtk_times[k - 1]));
+    for (double& t : P.vtk_times) t *= 1e-3;
+  }
   double porosity = 0.5;
   ObjectReader pw = r.object("powder");
   SizeDistribution powder = parse_powder(pw, porosity);

@@ -4,6 +4,7 @@
 // metrics.md. Public so that a CLI `--estimate` and the tests can read the parsed scene.
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "engine/scene.hpp"
 #include "engine/size_distribution.hpp"
@@ -36,6 +37,9 @@ struct SpreadingParams {
   double flow_snapshot_fraction = 0.5;     // blade position of the flow-zone snapshot
   int blade_force_points = 400;            // points of the blade-force series
   int64_t removal_interval = 200;          // removal_interval_steps
+  // vtk_snapshots_ms: simulated times of .vtp particle snapshots (ascending; none by default),
+  // written as OUT/snapshots/particles_NNNN.vtp with the collection OUT/snapshots/particles.pvd.
+  std::vector<double> vtk_times;
 
   // Derived at parse time.
   int64_t particles = 0;  // (1 - porosity) * box volume / mean particle volume

@@ -5,6 +5,10 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
 #include <functional>
 #include <string>
 
@@ -244,4 +248,62 @@ TEST(SpreadingScene, ReportsPhasesAndHonoursCancellation) {
   // Stopped within a removal interval of the first spreading report, not at the end.
   EXPECT_LT(r.timings["steps"].get<double>(),
             parse_scene(mini())->estimated_particle_steps() / r.timings["particles"].get<double>());
+}
+
+TEST(SpreadingScene, VtkSnapshotsAtRequestedTimesChangeNothing) {
+  json s = mini();
+  s["record"] = {"bed"};
+  s["settle_time_ms"] = 0.0;
+  const Result plain = run_scene(s);
+  ASSERT_EQ(plain.status, RunStatus::Ok) << plain.reason;
+  // 0 (the generated powder), one during the rest, one while the blade moves, one past the end.
+  s["vtk_snapshots_ms"] = {0.0, 1.5, 3.5, 1e4};
+  const auto dir = std::filesystem::temp_directory_path() / "ss_spreading_vtk";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  RunOptions o;
+  o.threads = 1;
+  o.out_dir = dir.string();
+  const Result r = parse_scene(s)->run(o);
+  ASSERT_EQ(r.status, RunStatus::Ok) << r.reason;
+  // Snapshots only look: the metrics are those of the run without them.
+  EXPECT_EQ(r.metrics.dump(), plain.metrics.dump());
+  ASSERT_TRUE(r.series.contains("vtk_snapshots"));
+  const json& snaps = r.series["vtk_snapshots"];
+  ASSERT_EQ(snaps.size(), 3u);
+  EXPECT_TRUE(r.series.contains("vtk_snapshots_skipped"));
+  const double dt = r.timings.value("dt_s", 0.0);
+  const double want_ms[] = {0.0, 1.5, 3.5};
+  for (size_t k = 0; k < 3; ++k) {
+    // Each at the step nearest the requested time.
+    if (dt > 0) {
+      EXPECT_NEAR(snaps[k]["t_ms"].get<double>(), want_ms[k], 0.51 * dt * 1e3) << k;
+    }
+    const auto file = dir / snaps[k]["file"].get<std::string>();
+    ASSERT_TRUE(std::filesystem::exists(file)) << file;
+    std::ifstream in(file);
+    std::stringstream xml;
+    xml << in.rdbuf();
+    std::smatch m;
+    const std::string text = xml.str();
+    ASSERT_TRUE(std::regex_search(text, m, std::regex("NumberOfPoints=\"([0-9]+)\"")));
+    const long n = std::stol(m[1].str());
+    // Nothing is removed before the blade pushes powder off the plate's end.
+    if (k < 2) {
+      EXPECT_EQ(n, r.metrics["particles_generated"].get<long>()) << k;
+    }
+    EXPECT_GT(n, 0);
+  }
+  std::ifstream pvd(dir / "snapshots" / "particles.pvd");
+  std::stringstream c;
+  c << pvd.rdbuf();
+  const std::string col = c.str();
+  EXPECT_NE(col.find("particles_0000.vtp"), std::string::npos);
+  EXPECT_NE(col.find("particles_0002.vtp"), std::string::npos);
+  EXPECT_EQ(col.find("particles_0003.vtp"), std::string::npos);
+  // Bad times are refused naming the field.
+  s["vtk_snapshots_ms"] = {1.0, 1.0};
+  EXPECT_NE(refusal(s).find("vtk_snapshots_ms[1]"), std::string::npos);
+  s["vtk_snapshots_ms"] = {-1.0};
+  EXPECT_NE(refusal(s).find("vtk_snapshots_ms[0]"), std::string::npos);
 }
