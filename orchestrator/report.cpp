@@ -7,7 +7,9 @@
 #include <set>
 #include <sstream>
 
+#include "orchestrator/analyze_factorial.hpp"
 #include "orchestrator/analyze_morris.hpp"
+#include "orchestrator/analyze_regression.hpp"
 #include "orchestrator/analyze_oat.hpp"
 #include "orchestrator/analyze_sobol.hpp"
 
@@ -64,6 +66,62 @@ json oat_section(const CampaignPlan& plan, const Values& values, const std::stri
   return out;
 }
 
+// Pooled standard deviation of groups of repeated values: sqrt(sum (n_g - 1) s_g^2 /
+// sum (n_g - 1)) over the groups with at least 2 values. {std, runs, groups}; runs = 0 if none.
+struct Pooled {
+  double std = 0;
+  std::size_t runs = 0, groups = 0;
+};
+Pooled pooled(const std::vector<std::vector<double>>& groups) {
+  Pooled p;
+  double ss = 0;
+  std::size_t dof = 0;
+  for (const auto& g : groups) {
+    if (g.size() < 2) continue;
+    const double s = stdev(g);
+    ss += static_cast<double>(g.size() - 1) * s * s;
+    dof += g.size() - 1;
+    p.runs += g.size();
+    ++p.groups;
+  }
+  if (dof) p.std = std::sqrt(ss / static_cast<double>(dof));
+  return p;
+}
+
+json pooled_json(const Pooled& p) {
+  return {{"std", p.runs ? json(p.std) : json(nullptr)}, {"runs", p.runs}, {"points", p.groups}};
+}
+
+// The numerical noise of one metric by replicate kind: at each replicated point, its own run
+// with its same-initial-state replicates (the spread from the integration alone), and its own
+// run with its new-generation replicates (plus the spread of the random packing).
+json noise_section(const std::vector<db::MetricRow>& rows, const std::string& metric,
+                   std::size_t n_points) {
+  std::vector<std::vector<double>> same(n_points), fresh(n_points), all(n_points);
+  bool any_replicate = false;
+  for (const auto& row : rows) {
+    if (row.key != metric || !std::isfinite(row.value)) continue;
+    if (row.point_index < 0 || static_cast<std::size_t>(row.point_index) >= n_points) continue;
+    const auto k = static_cast<std::size_t>(row.point_index);
+    all[k].push_back(row.value);
+    if (row.replicate_kind == kSameState) {
+      same[k].push_back(row.value), any_replicate = true;
+    } else if (row.replicate_kind == kNewGeneration) {
+      fresh[k].push_back(row.value), any_replicate = true;
+    } else {
+      same[k].push_back(row.value), fresh[k].push_back(row.value);
+    }
+  }
+  if (!any_replicate) return nullptr;
+  const Pooled s = pooled(same), f = pooled(fresh), a = pooled(all);
+  json out = {{"same_initial_state", pooled_json(s)},
+              {"new_generation", pooled_json(f)},
+              {"all", pooled_json(a)}};
+  out["generation_to_state_ratio"] =
+      s.runs && f.runs && s.std > 0 ? json(f.std / s.std) : json(nullptr);
+  return out;
+}
+
 // One value per point, the mean of its replicates; empty if a point has none.
 std::vector<double> point_means(const Values& values) {
   std::vector<double> y;
@@ -108,7 +166,13 @@ json report_from_rows(const CampaignPlan& plan, const std::vector<db::MetricRow>
     for (const auto& [key, v] : by_metric) metrics.push_back(key);
   }
 
-  const std::string section = plan.oat ? "oat" : plan.morris ? "morris" : plan.sobol ? "sobol" : "";
+  const std::string& type = plan.spec.design.type;
+  const std::string section = plan.oat      ? "oat"
+                              : plan.morris ? "morris"
+                              : plan.sobol  ? "sobol"
+                              : type == "full_factorial" ? "factorial"
+                              : type == "lhs"            ? "regression"
+                                                         : "";
   json out = json::object();
   if (section.empty()) {
     notes.push_back("the " + plan.spec.design.type +
@@ -124,6 +188,8 @@ json report_from_rows(const CampaignPlan& plan, const std::vector<db::MetricRow>
       continue;
     }
     const Values& values = it->second;
+    if (const json noise = noise_section(rows, metric, n_points); !noise.is_null())
+      out["noise"][metric] = noise;
     if (plan.oat) {
       const json s = oat_section(plan, values, metric, notes);
       if (!s.is_null()) out["oat"][metric] = s;
@@ -135,7 +201,30 @@ json report_from_rows(const CampaignPlan& plan, const std::vector<db::MetricRow>
       continue;
     }
     json m = json::object();
-    if (plan.morris) {
+    if (section == "factorial") {
+      const Pooled noise = pooled(values);
+      const auto r = sa::analyze_factorial(plan.problem, plan.points, y, noise.std);
+      for (const auto& f : r.factors)
+        m[f.name] = {{"levels", f.levels},
+                     {"mean", f.mean},
+                     {"main_effect", f.main_effect},
+                     {"effect", f.effect},
+                     {"noise_std", noise.runs ? json(f.effect_noise_std) : json(nullptr)},
+                     {"within_noise", noise.runs ? json(f.within_noise) : json(nullptr)},
+                     {"interaction_share", r.interaction_share}};
+    } else if (section == "regression") {
+      try {
+        const auto r = sa::analyze_regression(plan.problem, plan.points, y);
+        for (std::size_t i = 0; i < r.names.size(); ++i)
+          m[r.names[i]] = {{"SRC", r.src[i]},
+                           {"abs_SRC", std::abs(r.src[i])},
+                           {"spearman", r.spearman[i]},
+                           {"R2", r.r2}};
+      } catch (const std::invalid_argument& e) {
+        notes.push_back(metric + ": " + e.what());
+        continue;
+      }
+    } else if (plan.morris) {
       const auto r = sa::analyze_morris(plan.problem, *plan.morris, y, plan.spec.design.seed);
       for (std::size_t i = 0; i < r.names.size(); ++i)
         m[r.names[i]] = {{"mu", number_or_null(r.mu[i])},
@@ -172,7 +261,10 @@ std::string report_table(const json& report) {
       {"oat", {{"effect", "effect"}, {"noise_std", "noise_std"}, {"in noise", "within_noise"}}},
       {"morris",
        {{"mu_star", "mu_star"}, {"conf", "mu_star_conf"}, {"mu", "mu"}, {"sigma", "sigma"}}},
-      {"sobol", {{"ST", "ST"}, {"ST_conf", "ST_conf"}, {"S1", "S1"}, {"S1_conf", "S1_conf"}}}};
+      {"sobol", {{"ST", "ST"}, {"ST_conf", "ST_conf"}, {"S1", "S1"}, {"S1_conf", "S1_conf"}}},
+      {"factorial",
+       {{"effect", "effect"}, {"noise_std", "noise_std"}, {"in noise", "within_noise"}}},
+      {"regression", {{"|SRC|", "abs_SRC"}, {"SRC", "SRC"}, {"spearman", "spearman"}, {"R2", "R2"}}}};
   std::ostringstream out;
   for (const auto& [name, columns] : sections) {
     if (!report.contains(name)) continue;

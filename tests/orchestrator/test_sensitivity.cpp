@@ -5,7 +5,11 @@
 #include <cmath>
 #include <numbers>
 
+#include "orchestrator/analyze_factorial.hpp"
 #include "orchestrator/analyze_morris.hpp"
+#include "orchestrator/analyze_regression.hpp"
+#include "orchestrator/design_full_factorial.hpp"
+#include "orchestrator/design_lhs.hpp"
 #include "orchestrator/analyze_oat.hpp"
 #include "orchestrator/analyze_sobol.hpp"
 #include "orchestrator/test_functions.hpp"
@@ -199,4 +203,101 @@ TEST(AnalyzeOat, FlagsEffectBelowNoise) {
   EXPECT_FALSE(sa::analyze_oat(p, d, y, 0.4).factors[1].within_noise);
   EXPECT_TRUE(r.to_json()["factors"][1]["within_noise"].get<bool>());
   EXPECT_THROW(sa::analyze_oat(p, d, y, -1.0), std::invalid_argument);
+}
+
+namespace {
+
+doe::Problem level_problem(const std::vector<std::vector<double>>& levels) {
+  doe::Problem p;
+  for (std::size_t i = 0; i < levels.size(); ++i)
+    p.factors.push_back({"x" + std::to_string(i + 1), 0, 0, levels[i], {}});
+  return p;
+}
+
+}  // namespace
+
+TEST(AnalyzeFactorial, AdditiveFunctionMainEffectsAreCoefficientTimesLevelOffset) {
+  // y = 3 x1 - 2 x2 + 0.5 x3: the level mean of x1 at l is 3 l + (the others' mean), so the
+  // main effect is 3 (l - mean level) and the effect range is |a_i| (max - min level).
+  const auto p = level_problem({{0, 1, 2}, {-1, 1}, {0, 10}});
+  const auto pts = doe::full_factorial(p);
+  ASSERT_EQ(pts.size(), 12u);
+  const auto y = evaluate(pts, [](const std::vector<double>& x) {
+    return 3 * x[0] - 2 * x[1] + 0.5 * x[2];
+  });
+  const auto r = sa::analyze_factorial(p, pts, y, 0.0);
+  ASSERT_EQ(r.factors.size(), 3u);
+  EXPECT_NEAR(r.factors[0].effect, 6.0, 1e-12);
+  EXPECT_NEAR(r.factors[1].effect, 4.0, 1e-12);
+  EXPECT_NEAR(r.factors[2].effect, 5.0, 1e-12);
+  EXPECT_NEAR(r.factors[0].main_effect[0], -3.0, 1e-12);
+  EXPECT_NEAR(r.factors[0].main_effect[2], 3.0, 1e-12);
+  EXPECT_NEAR(r.factors[1].main_effect[0], 2.0, 1e-12);  // y falls with x2
+  EXPECT_EQ(r.factors[0].n, (std::vector<std::size_t>{4, 4, 4}));
+  EXPECT_NEAR(r.grand_mean, 3 * 1 - 2 * 0 + 0.5 * 5, 1e-12);
+  EXPECT_NEAR(r.interaction_share, 0.0, 1e-12);
+  // noise 3: x1's level means average 4 runs, so its effect noise is 3 sqrt(2/4) = 2.12 and
+  // the threshold 4.24; x2 and x3 average 6 runs: 3 sqrt(2/6) = 1.73, threshold 3.46.
+  const auto noisy = sa::analyze_factorial(p, pts, y, 3.0);
+  EXPECT_NEAR(noisy.factors[0].effect_noise_std, 3.0 * std::sqrt(0.5), 1e-12);
+  EXPECT_FALSE(noisy.factors[0].within_noise);  // 6 > 4.24
+  EXPECT_FALSE(noisy.factors[1].within_noise);  // 4 > 3.46
+  EXPECT_FALSE(noisy.factors[2].within_noise);  // 5 > 3.46
+  const auto noisier = sa::analyze_factorial(p, pts, y, 4.0);
+  EXPECT_FALSE(noisier.factors[0].within_noise);  // 6 > 4 * 2 * 0.707 = 5.66
+  EXPECT_TRUE(noisier.factors[1].within_noise);   // 4 < 4 * 2 * 0.577 = 4.62
+  EXPECT_FALSE(noisier.factors[2].within_noise);  // 5 > 4.62
+}
+
+TEST(AnalyzeFactorial, PureInteractionHasNoMainEffect) {
+  // y = x1 x2 on levels symmetric about 0: each level of x1 averages +x1 and -x1.
+  const auto p = level_problem({{-1, 1}, {-1, 1}, {0, 1, 2}});
+  const auto pts = doe::full_factorial(p);
+  const auto y = evaluate(pts, [](const std::vector<double>& x) { return x[0] * x[1]; });
+  const auto r = sa::analyze_factorial(p, pts, y, 0.0);
+  for (const auto& f : r.factors) EXPECT_NEAR(f.effect, 0.0, 1e-12) << f.name;
+  EXPECT_NEAR(r.interaction_share, 1.0, 1e-12);
+  // A point off the levels is refused.
+  auto bad = pts;
+  bad[0][2] = 0.5;
+  EXPECT_THROW(sa::analyze_factorial(p, bad, y, 0.0), std::invalid_argument);
+}
+
+TEST(AnalyzeRegression, LinearFunctionSrcAreStdRatiosAndR2IsOne) {
+  // y = 2 x1 + x2 + 0 x3, x1 ~ U[0,1], x2 ~ U[0,2], x3 ~ U[0,1]: s(2 x1) = s(x2) = 2/sqrt(12),
+  // so SRC1 = SRC2 = 1/sqrt(2) in the population, SRC3 = 0, R^2 = 1.
+  doe::Problem p;
+  p.factors = {{"x1", 0, 1, {}, {}}, {"x2", 0, 2, {}, {}}, {"x3", 0, 1, {}, {}}};
+  const auto pts = doe::lhs(p, 500, 3);
+  const auto y = evaluate(pts, [](const std::vector<double>& x) { return 2 * x[0] + x[1]; });
+  const auto r = sa::analyze_regression(p, pts, y);
+  EXPECT_NEAR(r.r2, 1.0, 1e-12);
+  // Latin hypercube strata make each marginal nearly exact; the 0.03 covers the sample
+  // correlation between columns at n = 500 (about 1/sqrt(500)).
+  EXPECT_NEAR(r.src[0], 1 / std::sqrt(2.0), 0.03);
+  EXPECT_NEAR(r.src[1], 1 / std::sqrt(2.0), 0.03);
+  EXPECT_NEAR(r.src[2], 0.0, 1e-9);  // the fit is exact, so the unused factor gets exactly 0
+  // For an exact linear model the squared SRCs plus their cross terms give R^2; with nearly
+  // uncorrelated columns the squares alone are close to it.
+  EXPECT_NEAR(r.src[0] * r.src[0] + r.src[1] * r.src[1], 1.0, 0.05);
+  EXPECT_EQ(r.n, 500u);
+}
+
+TEST(AnalyzeRegression, RankCorrelationSeesMonotonicNonlinearEffect) {
+  // y = exp(8 x1): monotonic in x1, so Spearman's rho is exactly 1 while the linear fit is
+  // imperfect (R^2 < 1); x2 is inert.
+  doe::Problem p;
+  p.factors = {{"x1", 0, 1, {}, {}}, {"x2", 0, 1, {}, {}}};
+  const auto pts = doe::lhs(p, 200, 5);
+  const auto y = evaluate(pts, [](const std::vector<double>& x) { return std::exp(8 * x[0]); });
+  const auto r = sa::analyze_regression(p, pts, y);
+  EXPECT_NEAR(r.spearman[0], 1.0, 1e-12);
+  EXPECT_LT(std::abs(r.spearman[1]), 0.2);
+  // Population R^2 of x against exp(8 x), x ~ U[0, 1]: 0.563 (by quadrature).
+  EXPECT_NEAR(r.r2, 0.563, 0.05);
+  // Too few points, or a constant output, are refused.
+  EXPECT_THROW(sa::analyze_regression(p, {pts[0], pts[1], pts[2]}, {1, 2, 3}),
+               std::invalid_argument);
+  EXPECT_THROW(sa::analyze_regression(p, pts, std::vector<double>(pts.size(), 1.0)),
+               std::invalid_argument);
 }
