@@ -111,35 +111,42 @@ void progress_bar(const Progress& p) {
 }  // namespace
 
 int cmd_scene(const std::vector<std::string>& args) {
-  std::string preset;
+  const char* usage =
+      "usage: spreadsense scene --preset NAME [--estimate]\n"
+      "       spreadsense scene --file SCENE.json --estimate   (particles, steps, time of a file)\n";
+  std::string preset, file;
   bool estimate = false;
   for (size_t i = 0; i < args.size(); ++i) {
     if (args[i] == "--preset" && i + 1 < args.size()) preset = args[++i];
+    else if (args[i] == "--file" && i + 1 < args.size()) file = args[++i];
     else if (args[i] == "--estimate") estimate = true;
     else {
-      std::cerr << "usage: spreadsense scene --preset NAME [--estimate]\n";
+      std::cerr << usage;
       return kExitInvalid;
     }
   }
-  if (preset.empty()) {
-    std::cerr << "usage: spreadsense scene --preset NAME [--estimate]   (presets:";
+  if (preset.empty() == file.empty() || (!file.empty() && !estimate)) {
+    std::cerr << usage << "presets:";
     for (const auto& n : preset_names()) std::cerr << " " << n;
-    std::cerr << ")\n";
+    std::cerr << "\n";
     return kExitInvalid;
   }
   try {
-    json j = preset_scene(preset);
+    json j = file.empty() ? preset_scene(preset)
+                          : parse_json_text(read_text_file(file, "scene"), file);
     auto scene = parse_scene(j);  // a preset must always be a valid scene
     if (!estimate) {
       std::cout << j.dump(2) << "\n";
       return kExitOk;
     }
     json e = scene->estimate();
+    const std::string what = file.empty() ? "preset \"" + preset + "\"" : file;
     if (e.is_null()) {
-      std::cerr << "spreadsense scene: no estimate for preset \"" << preset << "\"\n";
+      std::cerr << "spreadsense scene: no estimate for " << what << "\n";
       return kExitInvalid;
     }
-    e["preset"] = preset;
+    if (file.empty()) e["preset"] = preset;
+    else e["file"] = file;
     std::cout << e.dump(2) << "\n";
     return kExitOk;
   } catch (const InputError& e) {

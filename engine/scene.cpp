@@ -1,5 +1,7 @@
 #include "engine/scene.hpp"
 
+#include <sys/resource.h>
+
 #include <chrono>
 #include <cmath>
 
@@ -165,6 +167,12 @@ void finish_result(Result& res, const System& sys, double wall_s, int64_t steps)
   res.reason = sys.reason();
   const double n = static_cast<double>(sys.particles().size());
   res.timings["wall_time_s"] = wall_s;
+  // Processor time of the whole process (all threads, generation included): on a shared
+  // machine a single-threaded run's CPU time is the cost that other load does not inflate.
+  rusage ru{};
+  ::getrusage(RUSAGE_SELF, &ru);
+  res.timings["cpu_time_s"] = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+                              1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
   res.timings["steps"] = steps;
   res.timings["particles"] = sys.particles().size();
   res.timings["dt_s"] = sys.dt();

@@ -105,3 +105,25 @@ TEST(Cli, EstimatePrintsParticlesStepsAndTime) {
   EXPECT_GT(e["steps"]["total"].get<double>(), 1000);
   EXPECT_GT(e["wall_time_s"].get<double>(), 0);
 }
+
+TEST(Cli, EstimateOfASceneFileFollowsItsKnobs) {
+  const std::string d = tmpdir();
+  ASSERT_EQ(run({"scene", "--preset", "spreading-smoke"}, d + "/smoke.json"), 0);
+  ASSERT_EQ(run({"scene", "--preset", "spreading-smoke", "--estimate"}, d + "/p.json"), 0);
+  ASSERT_EQ(run({"scene", "--file", d + "/smoke.json", "--estimate"}, d + "/f.json"), 0);
+  const json p = read_json(d + "/p.json"), f = read_json(d + "/f.json");
+  EXPECT_EQ(p["particles"], f["particles"]);
+  EXPECT_EQ(p["steps"], f["steps"]);
+  // Halving the time-step fraction doubles every phase's steps (dt = fraction * Rayleigh time).
+  json s = read_json(d + "/smoke.json");
+  s["dt_fraction"] = s["dt_fraction"].get<double>() / 2;
+  std::ofstream(d + "/half.json") << s.dump();
+  ASSERT_EQ(run({"scene", "--file", d + "/half.json", "--estimate"}, d + "/h.json"), 0);
+  const json h = read_json(d + "/h.json");
+  EXPECT_NEAR(h["steps"]["total"].get<double>(), 2 * f["steps"]["total"].get<double>(), 3);
+  EXPECT_EQ(h["particles"], f["particles"]);
+  // --file needs --estimate (a file is already a scene), and a bad file is refused.
+  EXPECT_EQ(run({"scene", "--file", d + "/smoke.json"}), 2);
+  std::ofstream(d + "/bad.json") << "{\"kind\": \"spreading\"}";
+  EXPECT_EQ(run({"scene", "--file", d + "/bad.json", "--estimate"}), 2);
+}
