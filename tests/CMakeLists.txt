@@ -39,4 +39,12 @@ if(NOT SS_ENGINE_ONLY)
   # The reference OAT design at smoke fidelity, end to end on local workers (about a minute).
   add_test(NAME campaign_smoke COMMAND bash ${PROJECT_SOURCE_DIR}/tests/campaign_smoke.sh $<TARGET_FILE:spreadsense>)
   set_tests_properties(campaign_smoke PROPERTIES TIMEOUT 900)
+
+  # The fidelity study's pipeline on a tiny scene (to keep it working, not to time it).
+  if(EXISTS ${PROJECT_SOURCE_DIR}/experiments/accuracy/run.sh)
+    add_test(NAME accuracy_study_small
+             COMMAND bash ${PROJECT_SOURCE_DIR}/experiments/accuracy/run.sh --small
+                     --build ${PROJECT_BINARY_DIR})
+    set_tests_properties(accuracy_study_small PROPERTIES TIMEOUT 1200)
+  endif()
 endif()

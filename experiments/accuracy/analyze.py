@@ -1,0 +1,214 @@
+#!/usr/bin/env python3
+"""Accuracy against cost for a fidelity-ladder campaign (experiments/accuracy/README.md).
+
+Reads the store directly (read-only) and, for every setting of the ladder (one knob moved from
+the common base), reports its cost (CPU time, wall time and particle-steps, means of its runs)
+and the deviation of each metric from the finest setting of the same knob, in units of the
+replicate spread: |mean_setting - mean_finest| / sqrt((sd_setting^2 + sd_finest^2) / 2), the
+sd of each setting from its own replicates (same initial state and new generation together).
+A deviation <= 2 means the setting cannot be told from the finest one at twice the noise.
+
+usage: analyze.py DB [CAMPAIGN_NAME] [--json OUT.json] [--markdown OUT.md]
+"""
+import json
+import math
+import sqlite3
+import sys
+
+METRICS = ["H_mean_um", "phi_mean", "RA_attack_deg", "RA_HL_deg"]
+# Which way is finer for each knob (the reference scene's direction).
+FINER = {"dt_fraction": "lower", "material.E_Pa": "higher", "width_um": "higher",
+         "supply_length_mm": "higher", "spreading_length_mm": "higher",
+         "powder.d_min_um": "lower", "powder.d_max_um": "higher", "rest_time_ms": "higher",
+         "settle_time_ms": "higher", "rest_ke_threshold_J": "lower"}
+
+
+def mean(v):
+    return sum(v) / len(v) if v else float("nan")
+
+
+def sd(v):
+    if len(v) < 2:
+        return float("nan")
+    m = mean(v)
+    return math.sqrt(sum((x - m) ** 2 for x in v) / (len(v) - 1))
+
+
+def get_path(scene, path):
+    o = scene
+    for k in path.split("."):
+        o = o[k]
+    return o
+
+
+def load(db_path, name=None):
+    con = sqlite3.connect(f"file:{db_path}?mode=ro", uri=True)
+    q = "SELECT id, name, spec_json FROM campaigns"
+    rows = con.execute(q + (" WHERE name = ? ORDER BY id DESC" if name else " ORDER BY id DESC"),
+                       (name,) if name else ()).fetchall()
+    if not rows:
+        sys.exit(f"analyze.py: no campaign{' named ' + name if name else ''} in {db_path}")
+    cid, cname, spec = rows[0]
+    spec = json.loads(spec)
+    points = {}
+    for point, kind, index, factors, h, status, scene in con.execute(
+            "SELECT l.point_index, l.replicate_kind, l.replicate_index, l.factors_json, l.run_hash,"
+            " r.status, r.scene_json FROM campaign_runs l JOIN runs r ON r.hash = l.run_hash"
+            " WHERE l.campaign_id = ?", (cid,)):
+        p = points.setdefault(point, {"factors": json.loads(factors), "runs": [],
+                                      "scene": json.loads(scene)})
+        run = {"kind": kind, "index": index, "hash": h, "status": status, "metrics": {}}
+        for key, value in con.execute("SELECT key, value FROM metrics WHERE run_hash = ?", (h,)):
+            run["metrics"][key] = value
+        for key, text in con.execute("SELECT key, json_text FROM series WHERE run_hash = ? AND"
+                                     " key IN ('timings', 'D43_profile')", (h,)):
+            run[key] = json.loads(text)
+        p["runs"].append(run)
+    return cid, cname, spec, points
+
+
+def analyse(spec, points):
+    factors = [f["param"] + ("@" + f["contact"] if f.get("contact") else "") for f in spec["factors"]]
+    base = points[0]
+    # Which knob each point moves: the one whose value differs from the base scene's.
+    settings = []
+    for k in sorted(points):
+        p = points[k]
+        done = [r for r in p["runs"] if r["status"] == "done"]
+        moved = None
+        for f in spec["factors"]:
+            if get_path(p["scene"], f["param"]) != get_path(base["scene"], f["param"]):
+                moved = f["param"]
+        value = get_path(p["scene"], moved) if moved else None
+        s = {"point": k, "knob": moved or "base", "value": value, "runs": len(p["runs"]),
+             "done": len(done), "failed": [r["status"] for r in p["runs"] if r["status"] != "done"]}
+        for key in ("cpu_time_s", "wall_time_s", "particle_steps"):
+            s[key] = mean([r["timings"][key] for r in done if key in r.get("timings", {})])
+        for m in METRICS + ["max_overlap_ratio"]:
+            v = [r["metrics"][m] for r in done if r["metrics"].get(m) is not None]
+            s[m] = {"mean": mean(v), "sd": sd(v), "n": len(v)}
+        # D43 profile: per bin position, the replicate mean and sd of d43_rel.
+        prof = {}
+        for r in done:
+            for b in r.get("D43_profile") or []:
+                if b.get("d43_rel") is not None:
+                    prof.setdefault(round(b["x_mm"], 6), []).append(b["d43_rel"])
+        s["D43"] = {x: (mean(v), sd(v)) for x, v in prof.items()}
+        settings.append(s)
+    by_knob = {}
+    for s in settings:
+        by_knob.setdefault(s["knob"], []).append(s)
+    base_s = by_knob["base"][0]
+
+    def deviation(a, b):
+        if a["n"] < 2 or b["n"] < 2:
+            return float("nan")  # no spread known: not judged
+        spread = math.sqrt((a["sd"] ** 2 + b["sd"] ** 2) / 2)
+        d = abs(a["mean"] - b["mean"])
+        return d / spread if spread > 0 else (0.0 if d == 0 else float("inf"))
+
+    table = []
+    for f in spec["factors"]:
+        knob = f["param"]
+        ladder = [dict(base_s, knob=knob, value=get_path(base["scene"], knob), is_base=True)]
+        ladder += [dict(s, is_base=False) for s in by_knob.get(knob, [])]
+        finer_low = FINER.get(knob, "higher") == "lower"
+        ladder.sort(key=lambda s: s["value"], reverse=not finer_low)
+        finest = ladder[0]
+        for s in ladder:
+            row = {"knob": knob, "value": s["value"], "base": s["is_base"],
+                   "finest": s is finest, "runs": s["done"], "failed": s["failed"],
+                   "cpu_time_s": s["cpu_time_s"], "wall_time_s": s["wall_time_s"],
+                   "particle_steps": s["particle_steps"],
+                   "max_overlap_ratio": s["max_overlap_ratio"]["mean"], "deviation": {}}
+            for m in METRICS:
+                row["deviation"][m] = 0.0 if s is finest else deviation(s[m], finest[m])
+            common = sorted(set(s["D43"]) & set(finest["D43"]))
+            devs = []
+            for x in common:
+                (ma, sa), (mb, sb) = s["D43"][x], finest["D43"][x]
+                spread = math.sqrt((sa ** 2 + sb ** 2) / 2)
+                if spread > 0:
+                    devs.append(abs(ma - mb) / spread)
+            row["deviation"]["D43_profile"] = 0.0 if s is finest else (max(devs) if devs else float("nan"))
+            judged = [v for v in row["deviation"].values() if v == v]
+            row["within_2_spreads"] = (all(v <= 2 for v in judged) if judged and s["done"] and
+                                       finest["done"] else None)
+            table.append(row)
+    noise = {m: {"sd_base": base_s[m]["sd"], "mean_base": base_s[m]["mean"]} for m in METRICS}
+    # Pooled noise by replicate kind over every setting: each point's own run with its
+    # same-state replicate, and with its new generation.
+    for m in METRICS:
+        for kind in ("same_state", "new_generation"):
+            ss, dof = 0.0, 0
+            for p in points.values():
+                g = [r["metrics"].get(m) for r in p["runs"] if r["status"] == "done"
+                     and r["kind"] in ("none", kind)]
+                g = [v for v in g if v is not None]
+                if len(g) >= 2:
+                    ss += sd(g) ** 2 * (len(g) - 1)
+                    dof += len(g) - 1
+            noise[m]["sd_" + kind] = math.sqrt(ss / dof) if dof else float("nan")
+            noise[m]["dof_" + kind] = dof
+    return {"factors": factors, "table": table, "noise": noise}
+
+
+def fmt(v, digits=3):
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    if isinstance(v, float) and math.isinf(v):
+        return "inf"
+    return f"{v:.{digits}g}"
+
+
+def markdown(result):
+    out = ["| knob | value | runs | CPU s / run | particle-steps | " +
+           " | ".join(METRICS) + " | D43 | max overlap | within 2 spreads |",
+           "| --- " * (9 + len(METRICS)) + "|"]
+    for r in result["table"]:
+        tag = " (base)" if r["base"] else ""
+        tag += " (finest)" if r["finest"] else ""
+        fails = f" ({len(r['failed'])} {'/'.join(sorted(set(r['failed'])))})" if r["failed"] else ""
+        out.append(f"| `{r['knob']}` | {fmt(r['value'])}{tag} | {r['runs']}{fails} | "
+                   f"{fmt(r['cpu_time_s'])} | {fmt(r['particle_steps'])} | " +
+                   " | ".join(fmt(r["deviation"][m], 2) for m in METRICS) +
+                   f" | {fmt(r['deviation']['D43_profile'], 2)} | {fmt(r['max_overlap_ratio'], 2)} | "
+                   f"{ {True: 'yes', False: 'no', None: '-'}[r['within_2_spreads']]} |")
+    out.append("")
+    out.append("| metric | base mean | base sd | sd, same initial state | sd, new generation |")
+    out.append("| --- | --- | --- | --- | --- |")
+    for m, n in result["noise"].items():
+        out.append(f"| `{m}` | {fmt(n['mean_base'])} | {fmt(n['sd_base'])} | "
+                   f"{fmt(n['sd_same_state'])} (dof {n['dof_same_state']}) | "
+                   f"{fmt(n['sd_new_generation'])} (dof {n['dof_new_generation']}) |")
+    return "\n".join(out) + "\n"
+
+
+def main(argv):
+    args, opts, i = [], {}, 0
+    while i < len(argv):
+        if argv[i] in ("--json", "--markdown") and i + 1 < len(argv):
+            opts[argv[i]] = argv[i + 1]
+            i += 2
+        elif argv[i].startswith("-"):
+            sys.exit(__doc__)
+        else:
+            args.append(argv[i])
+            i += 1
+    if not 1 <= len(args) <= 2:
+        sys.exit(__doc__)
+    cid, name, spec, points = load(args[0], args[1] if len(args) > 1 else None)
+    result = analyse(spec, points)
+    result.update({"campaign_id": cid, "campaign": name})
+    md = markdown(result)
+    if "--json" in opts:
+        with open(opts["--json"], "w") as f:
+            json.dump(result, f, indent=1, default=lambda o: None)
+    if "--markdown" in opts:
+        with open(opts["--markdown"], "w") as f:
+            f.write(md)
+    sys.stdout.write(md)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
