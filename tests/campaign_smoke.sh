@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The reference study's OAT design at smoke fidelity, end to end through `campaign run` on
+# The reference study's OAT design (its 8 factors at their low and high ends, 3 + 2 reference
+# replicates) at smoke fidelity, end to end through `campaign run` on
 # local workers: it must finish `done` and report OAT effects for every factor.
 # Usage: tests/campaign_smoke.sh path/to/spreadsense
 set -euo pipefail
@@ -27,6 +28,12 @@ for metric in spec["metrics"]:
     for f in spec["factors"]:
         name = f["param"] + "@" + f["contact"]
         assert name in oat[metric], (metric, name, list(oat[metric]))
+noise = r["noise"]
+for metric in spec["metrics"]:
+    n = noise[metric]
+    # 3 same-state runs and 3 new-generation runs (the reference's own run in both).
+    assert n["same_initial_state"]["runs"] + n["new_generation"]["runs"] >= 4, n
+    assert n["all"]["std"] is None or n["all"]["std"] >= 0, n
 print("report: oat effects for", len(spec["factors"]), "factors x", len(spec["metrics"]), "metrics")
 PY
 echo "campaign smoke: ok"

@@ -256,8 +256,10 @@ async function campaignPage(id) {
   const d43Box = el('div', { class: 'card' });
   const raBox = el('div', { class: 'card' });
   const sensBox = el('div');
+  const fidelityHead = el('h2', { text: 'Accuracy against cost', hidden: true });
+  const fidelityBox = el('div');
   const eventsBox = el('div', { class: 'events' });
-  app.replaceChildren(header,
+  app.replaceChildren(header, fidelityHead, fidelityBox,
     el('h2', { text: 'Runs' }), runsBox,
     el('h2', { text: 'Metrics against factor levels' }), effectsBox,
     el('h2', { text: 'D43 along the bed' }), d43Box,
@@ -287,8 +289,10 @@ async function campaignPage(id) {
     if (key === lastKey) return;
     lastKey = key;
     const withSeries = c.base_preset !== 'function';
+    const fidelity = P.isFidelityCampaign(c.factors) && c.design === 'oat';
+    const series = withSeries ? (fidelity ? 'D43_profile,RA_series,timings' : 'D43_profile,RA_series') : '';
     const [runs, report] = await Promise.all([
-      getJSON(`api/campaigns/${id}/runs${withSeries ? '?series=D43_profile,RA_series' : ''}`),
+      getJSON(`api/campaigns/${id}/runs${series ? `?series=${series}` : ''}`),
       getJSON(`api/campaigns/${id}/sensitivity`)]);
     if (mine !== view) return;
     const metrics = P.metricsToShow(runs.metric_keys, c.metrics);
@@ -299,12 +303,19 @@ async function campaignPage(id) {
     await plotInto(d43Box, 'd43', P.d43Figure(runs.runs), 'No D43_profile in this campaign\'s runs (only spreading scenes record one).');
     await plotInto(raBox, 'ra', P.raFigure(runs.runs), 'No RA_series in this campaign\'s runs (only spreading scenes record one).', true);
 
+    if (fidelity && report.oat) {
+      fidelityHead.hidden = false;
+      await plotGrid(fidelityBox, P.fidelityFigures(report.oat, runs.runs, metrics),
+        'Needs replicates at every setting (replicates.every_point) and finished runs.');
+    }
     const sens = [];
     for (const [m, by] of Object.entries(report.oat || {})) sens.push({ id: `oat-rank:${m}`, fig: P.oatRankFigure(m, by) });
+    for (const [m, by] of Object.entries(report.factorial || {})) sens.push({ id: `factorial:${m}`, fig: P.oatRankFigure(m, by, 'Main') });
+    for (const [m, by] of Object.entries(report.regression || {})) sens.push({ id: `regression:${m}`, fig: P.regressionFigure(m, by) });
     for (const [m, by] of Object.entries(report.morris || {})) sens.push({ id: `morris:${m}`, fig: P.morrisFigure(m, by) });
     for (const [m, by] of Object.entries(report.sobol || {})) sens.push({ id: `sobol:${m}`, fig: P.sobolFigure(m, by) });
     const usable = sens.filter((s) => s.fig);
-    const designNote = ['lhs', 'full_factorial'].includes(c.design) ? `A ${c.design} design has no sensitivity analysis; its values are in results.csv.` : 'No sensitivity result yet.';
+    const designNote = 'No sensitivity result yet.';
     await plotGrid(sensBox, usable, designNote);
     if (report.notes && report.notes.length) sensBox.append(el('ul', { class: 'muted' }, report.notes.map((n) => el('li', { text: n }))));
     if (mine === view) document.body.dataset.ready = `campaign:${id}:${c.status}:${c.done}`;

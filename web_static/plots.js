@@ -174,7 +174,7 @@ export function raFigure(runs) {
 }
 
 // OAT ranking: effect (max - min of the level means) by factor, against twice the noise.
-export function oatRankFigure(metric, byFactor) {
+export function oatRankFigure(metric, byFactor, label = 'OAT') {
   const rows = Object.entries(byFactor).filter(([, e]) => e.effect != null).sort((a, b) => a[1].effect - b[1].effect);
   if (!rows.length) return null;
   const data = [{ type: 'bar', orientation: 'h', name: 'effect', y: rows.map(([n]) => n), x: rows.map(([, e]) => e.effect),
@@ -184,7 +184,7 @@ export function oatRankFigure(metric, byFactor) {
     data.push({ type: 'scatter', mode: 'markers', name: '2 × noise std', y: noisy.map(([n]) => n),
                 x: noisy.map(([, e]) => 2 * e.noise_std), marker: { symbol: 'line-ns-open', size: 18, color: '#c0392b', line: { width: 3 } } });
   }
-  const layout = baseLayout(`OAT effect on ${metric} (grey: within noise)`, `effect on ${metric}`, '');
+  const layout = baseLayout(`${label} effect on ${metric} (grey: within noise)`, `effect on ${metric}`, '');
   layout.margin.l = 150;
   layout.margin.b = 75;
   layout.legend.y = -0.35;
@@ -228,4 +228,78 @@ export function gridFigure(grid, title, unit) {
   Object.assign(layout.xaxis, { constrain: 'domain' });
   Object.assign(layout.yaxis, { scaleanchor: 'x', constrain: 'domain' });
   return { data: [{ type: 'heatmap', x0, dx: box, y0, dy: box, z, colorscale: 'Viridis', colorbar: { title: { text: unit } } }], layout };
+}
+
+// Standardised regression coefficients (signed) and Spearman's rho per factor, from an lhs
+// campaign's `regression` section; R^2 in the title says how far the linear picture holds.
+export function regressionFigure(metric, byFactor) {
+  const rows = Object.entries(byFactor).filter(([, e]) => e.SRC != null).sort((a, b) => Math.abs(b[1].SRC) - Math.abs(a[1].SRC));
+  if (!rows.length) return null;
+  const names = rows.map(([n]) => n);
+  const data = [
+    { type: 'bar', name: 'SRC', x: names, y: rows.map(([, e]) => e.SRC), marker: { color: '#24476b' } },
+    { type: 'bar', name: 'Spearman ρ', x: names, y: rows.map(([, e]) => e.spearman), marker: { color: '#5b8fc7' } },
+  ];
+  const r2 = rows[0][1].R2;
+  const layout = baseLayout(`Regression on ${metric} (R² = ${r2 == null ? '–' : r2.toFixed(2)})`, '', 'coefficient');
+  layout.barmode = 'group';
+  return { data, layout };
+}
+
+// Fidelity knobs and which way is finer (towards the reference scene); the same table as
+// experiments/accuracy/analyze.py.
+export const FIDELITY_FINER = {
+  dt_fraction: 'lower', 'material.E_Pa': 'higher', width_um: 'higher', supply_length_mm: 'higher',
+  spreading_length_mm: 'higher', 'powder.d_min_um': 'lower', 'powder.d_max_um': 'higher',
+  rest_time_ms: 'higher', settle_time_ms: 'higher', rest_ke_threshold_J: 'lower',
+};
+
+export function isFidelityCampaign(factors) {
+  return factors.length > 0 && factors.every((f) => f in FIDELITY_FINER);
+}
+
+// Accuracy against cost (a Pareto view), one figure per metric: for every setting of every knob
+// of an OAT fidelity campaign with replicates at each point, x = mean CPU time of its runs,
+// y = |mean - mean at the knob's finest setting| / sqrt((sd^2 + sd_finest^2) / 2), i.e. the
+// deviation in replicate spreads (2: the line a preset must stay under).
+export function fidelityFigures(oat, runs, metrics) {
+  const ref = runs.find((r) => r.point_index === 0);
+  if (!ref || !ref.factors) return [];
+  const cost = new Map();  // "knob=value" -> [cpu seconds]
+  for (const r of runs) {
+    const t = r.series && r.series.timings;
+    if (!r.factors || !t || t.cpu_time_s == null) continue;
+    const moved = Object.keys(r.factors).filter((f) => r.factors[f] !== ref.factors[f]);
+    const keys = moved.length ? moved.map((f) => `${f}=${r.factors[f]}`) : Object.keys(r.factors).map((f) => `${f}=${ref.factors[f]}`);
+    for (const k of keys) { if (!cost.has(k)) cost.set(k, []); cost.get(k).push(t.cpu_time_s); }
+  }
+  const mean = (v) => (v && v.length ? v.reduce((a, b) => a + b, 0) / v.length : null);
+  const figures = [];
+  for (const metric of metrics) {
+    const byFactor = oat[metric];
+    if (!byFactor) continue;
+    const data = [];
+    Object.entries(byFactor).forEach(([knob, e], i) => {
+      const lower = FIDELITY_FINER[knob] === 'lower';
+      let f = 0;
+      e.levels.forEach((l, k) => { if (lower ? l < e.levels[f] : l > e.levels[f]) f = k; });
+      const xs = [], ys = [], text = [];
+      e.levels.forEach((l, k) => {
+        const c = mean(cost.get(`${knob}=${l}`));
+        if (c == null || e.mean[k] == null || e.n[k] < 2 || e.n[f] < 2) return;
+        const spread = Math.sqrt((e.std[k] ** 2 + e.std[f] ** 2) / 2);
+        const d = k === f ? 0 : Math.abs(e.mean[k] - e.mean[f]) / spread;
+        if (!Number.isFinite(d)) return;
+        xs.push(c); ys.push(d); text.push(`${knob} = ${l}${k === f ? ' (finest)' : ''}`);
+      });
+      if (xs.length) data.push({ type: 'scatter', mode: 'lines+markers', name: knob, x: xs, y: ys, text, hovertemplate: '%{text}<br>%{x:.3g} s, %{y:.2f} spreads<extra></extra>', marker: { size: 9, color: colourAt(i) } });
+    });
+    if (!data.length) continue;
+    const all = data.flatMap((t) => t.x);
+    data.push({ type: 'scatter', mode: 'lines', name: '2 spreads', x: [Math.min(...all), Math.max(...all)], y: [2, 2], line: { dash: 'dash', color: '#c0392b' } });
+    const layout = baseLayout(`${metric}: deviation from the finest setting against cost`, 'CPU time per run (s)', 'deviation (replicate spreads)');
+    layout.xaxis.type = 'log';
+    figures.push({ id: `fidelity:${metric}`, fig: { data, layout } });
+  }
+  return figures;
 }
