@@ -113,6 +113,19 @@ def main(argv):
             md.append(f"| {name} | `{m}` | {ranking} | {c.get('rho', float('nan')):.2f} | {verdict} |")
         result["levels"][name]["agrees_on_every_metric"] = all(
             result["levels"][name][m]["comparison"]["agrees"] for m in metrics)
+    # The numerical noise at each level, by replicate kind (the report's noise section).
+    md += ["", "| level | metric | sd, same initial state (runs) | sd, new generation (runs) | ratio |",
+           "| --- | --- | --- | --- | --- |"]
+    for name, rep in runs.items():
+        for m in metrics:
+            n = rep.get("noise", {}).get(m)
+            if not n:
+                continue
+            result["levels"][name].setdefault("noise", {})[m] = n
+            f = lambda v: "-" if v is None else f"{v:.3g}"
+            md.append(f"| {name} | `{m}` | {f(n['same_initial_state']['std'])} ({n['same_initial_state']['runs']}) | "
+                      f"{f(n['new_generation']['std'])} ({n['new_generation']['runs']}) | "
+                      f"{f(n.get('generation_to_state_ratio'))} |")
     text = "\n".join(md) + "\n"
     if "--json" in opts:
         with open(opts["--json"], "w") as f:
