@@ -124,6 +124,9 @@ JobHandle LocalExecutor::submit(const Job& job) {
     // Child: async-signal-safe calls only (the parent may have threads).
     ::dup2(fds[1], STDOUT_FILENO);
     ::dup2(err_fd, STDERR_FILENO);
+    // Nothing else of the parent's reaches the worker: not the service's listening socket and
+    // client connections, not the store, whatever their close-on-exec flag.
+    ::close_range(3, ~0U, 0);
     ::prctl(PR_SET_PDEATHSIG, SIGTERM);
     if (::getppid() != parent) ::_exit(127);  // the orchestrator died before prctl
     sigset_t none;

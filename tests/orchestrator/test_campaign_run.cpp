@@ -484,3 +484,34 @@ TEST(CampaignStore, WorkerPidRunTimesAndRunCancel) {
   EXPECT_EQ(store.get_run(third->hash)->run.status, db::RunStatus::cancelled);
   EXPECT_TRUE(store.campaign_progress(id).finished());
 }
+
+TEST(LocalExecutorFds, WorkersInheritOnlyTheirStandardStreams) {
+  // A descriptor the parent leaves inheritable (as a listening socket or the store might be)
+  // must not reach the worker: only stdin, stdout (the progress pipe) and stderr are open there.
+  TempDir dir;
+  const int leaky = ::open((dir.path + "/leak").c_str(), O_WRONLY | O_CREAT, 0644);
+  ASSERT_GE(leaky, 3);
+  const auto plan = load_campaign(pull_off_campaign("fds", {0.6}));
+  LocalExecutor executor({SS_BINARY, dir.path + "/work", 1, 1, 2.0});
+  const JobHandle h = executor.submit({plan.runs[0].hash, plan.runs[0].scene.dump(), 1, 60});
+  const std::string fd_dir = "/proc/" + std::to_string(h.id) + "/fd";
+  // Once the worker has exec'd (its command line is spreadsense's), list its descriptors.
+  std::set<int> fds;
+  for (int i = 0; i < 300; ++i) {
+    std::this_thread::sleep_for(10ms);
+    if (slurp("/proc/" + std::to_string(h.id) + "/cmdline").find("worker") == std::string::npos)
+      continue;
+    fds.clear();
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(fd_dir, ec))
+      fds.insert(std::stoi(e.path().filename().string()));
+    break;
+  }
+  executor.cancel(h);
+  for (int i = 0; i < 500 && executor.poll(0.02).empty(); ++i) {
+  }
+  ::close(leaky);
+  ASSERT_FALSE(fds.empty()) << "the worker was not seen running";
+  EXPECT_EQ(fds.count(leaky), 0u) << "the worker inherited the parent's descriptor " << leaky;
+  EXPECT_TRUE(fds.count(1) && fds.count(2));
+}
