@@ -305,7 +305,7 @@ async function campaignPage(id) {
 
     if (fidelity && report.oat) {
       fidelityHead.hidden = false;
-      await plotGrid(fidelityBox, P.fidelityFigures(report.oat, runs.runs, metrics),
+      await plotGrid(fidelityBox, P.fidelityFigures(report, runs.runs, metrics),
         'Needs replicates at every setting (replicates.every_point) and finished runs.');
     }
     const sens = [];

@@ -44,7 +44,8 @@ export function oatEffectFigures(oat, metrics) {
   const out = [];
   for (const metric of metrics) {
     const byFactor = oat[metric];
-    if (!byFactor) continue;
+    const sd = report.noise && report.noise[metric] && report.noise[metric].all.std;
+    if (!byFactor || !(sd > 0)) continue;
     const groups = new Map();
     for (const name of Object.keys(byFactor)) {
       const { param, contact } = splitFactor(name);
@@ -260,9 +261,11 @@ export function isFidelityCampaign(factors) {
 
 // Accuracy against cost (a Pareto view), one figure per metric: for every setting of every knob
 // of an OAT fidelity campaign with replicates at each point, x = mean CPU time of its runs,
-// y = |mean - mean at the knob's finest setting| / sqrt((sd^2 + sd_finest^2) / 2), i.e. the
-// deviation in replicate spreads (2: the line a preset must stay under).
-export function fidelityFigures(oat, runs, metrics) {
+// y = |mean - mean at the knob's finest setting| / sd, sd the single-run spread pooled over the
+// replicated points (the report's noise.METRIC.all.std), i.e. the deviation in replicate spreads
+// (2: the line a preset must stay under). experiments/accuracy/analyze.py computes the same.
+export function fidelityFigures(report, runs, metrics) {
+  const oat = report.oat || {};
   const ref = runs.find((r) => r.point_index === 0);
   if (!ref || !ref.factors) return [];
   const cost = new Map();  // "knob=value" -> [cpu seconds]
@@ -277,7 +280,8 @@ export function fidelityFigures(oat, runs, metrics) {
   const figures = [];
   for (const metric of metrics) {
     const byFactor = oat[metric];
-    if (!byFactor) continue;
+    const sd = report.noise && report.noise[metric] && report.noise[metric].all.std;
+    if (!byFactor || !(sd > 0)) continue;
     const data = [];
     Object.entries(byFactor).forEach(([knob, e], i) => {
       const lower = FIDELITY_FINER[knob] === 'lower';
@@ -286,9 +290,8 @@ export function fidelityFigures(oat, runs, metrics) {
       const xs = [], ys = [], text = [];
       e.levels.forEach((l, k) => {
         const c = mean(cost.get(`${knob}=${l}`));
-        if (c == null || e.mean[k] == null || e.n[k] < 2 || e.n[f] < 2) return;
-        const spread = Math.sqrt((e.std[k] ** 2 + e.std[f] ** 2) / 2);
-        const d = k === f ? 0 : Math.abs(e.mean[k] - e.mean[f]) / spread;
+        if (c == null || e.mean[k] == null || e.mean[f] == null) return;
+        const d = k === f ? 0 : Math.abs(e.mean[k] - e.mean[f]) / sd;
         if (!Number.isFinite(d)) return;
         xs.push(c); ys.push(d); text.push(`${knob} = ${l}${k === f ? ' (finest)' : ''}`);
       });

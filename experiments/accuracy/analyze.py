@@ -4,9 +4,10 @@
 Reads the store directly (read-only) and, for every setting of the ladder (one knob moved from
 the common base), reports its cost (CPU time, wall time and particle-steps, means of its runs)
 and the deviation of each metric from the finest setting of the same knob, in units of the
-replicate spread: |mean_setting - mean_finest| / sqrt((sd_setting^2 + sd_finest^2) / 2), the
-sd of each setting from its own replicates (same initial state and new generation together).
-A deviation <= 2 means the setting cannot be told from the finest one at twice the noise.
+replicate spread: |mean_setting - mean_finest| / sd, sd being the spread of single runs at a
+fixed setting, pooled over every setting of the ladder (each point's own run and its
+replicates; 3 runs per setting give too few degrees of freedom on their own, the pool has 2 per
+setting). A deviation <= 2 means the setting stays within twice the noise of the finest one.
 
 usage: analyze.py DB [CAMPAIGN_NAME] [--json OUT.json] [--markdown OUT.md]
 """
@@ -93,17 +94,38 @@ def analyse(spec, points):
             for b in r.get("D43_profile") or []:
                 if b.get("d43_rel") is not None:
                     prof.setdefault(round(b["x_mm"], 6), []).append(b["d43_rel"])
-        s["D43"] = {x: (mean(v), sd(v)) for x, v in prof.items()}
+        s["D43"] = {x: (mean(v), sd(v), len(v)) for x, v in prof.items()}
         settings.append(s)
     by_knob = {}
     for s in settings:
         by_knob.setdefault(s["knob"], []).append(s)
     base_s = by_knob["base"][0]
 
-    def deviation(a, b):
-        if a["n"] < 2 or b["n"] < 2:
-            return float("nan")  # no spread known: not judged
-        spread = math.sqrt((a["sd"] ** 2 + b["sd"] ** 2) / 2)
+    # Pooled single-run spread per metric over every replicated setting.
+    pooled = {}
+    for m in METRICS:
+        ss, dof = 0.0, 0
+        for p in points.values():
+            g = [r["metrics"].get(m) for r in p["runs"] if r["status"] == "done"]
+            g = [v for v in g if v is not None]
+            if len(g) >= 2:
+                ss += sd(g) ** 2 * (len(g) - 1)
+                dof += len(g) - 1
+        pooled[m] = (math.sqrt(ss / dof) if dof else float("nan"), dof)
+
+    # The D43 profile's single-run spread of d43_rel, pooled over every bin of every setting.
+    ss, dof = 0.0, 0
+    for st in settings:
+        for _, v_sd, n in st["D43"].values():
+            if n >= 2:
+                ss += v_sd ** 2 * (n - 1)
+                dof += n - 1
+    d43_sd = math.sqrt(ss / dof) if dof else float("nan")
+
+    def deviation(a, b, m):
+        spread = pooled[m][0]
+        if a["n"] < 1 or b["n"] < 1 or not spread == spread:
+            return float("nan")  # not run, or no spread known: not judged
         d = abs(a["mean"] - b["mean"])
         return d / spread if spread > 0 else (0.0 if d == 0 else float("inf"))
 
@@ -122,20 +144,20 @@ def analyse(spec, points):
                    "particle_steps": s["particle_steps"],
                    "max_overlap_ratio": s["max_overlap_ratio"]["mean"], "deviation": {}}
             for m in METRICS:
-                row["deviation"][m] = 0.0 if s is finest else deviation(s[m], finest[m])
+                row["deviation"][m] = 0.0 if s is finest else deviation(s[m], finest[m], m)
             common = sorted(set(s["D43"]) & set(finest["D43"]))
             devs = []
             for x in common:
-                (ma, sa), (mb, sb) = s["D43"][x], finest["D43"][x]
-                spread = math.sqrt((sa ** 2 + sb ** 2) / 2)
-                if spread > 0:
-                    devs.append(abs(ma - mb) / spread)
+                (ma, _, _), (mb, _, _) = s["D43"][x], finest["D43"][x]
+                if d43_sd > 0:
+                    devs.append(abs(ma - mb) / d43_sd)
             row["deviation"]["D43_profile"] = 0.0 if s is finest else (max(devs) if devs else float("nan"))
             judged = [v for v in row["deviation"].values() if v == v]
             row["within_2_spreads"] = (all(v <= 2 for v in judged) if judged and s["done"] and
                                        finest["done"] else None)
             table.append(row)
-    noise = {m: {"sd_base": base_s[m]["sd"], "mean_base": base_s[m]["mean"]} for m in METRICS}
+    noise = {m: {"sd_base": base_s[m]["sd"], "mean_base": base_s[m]["mean"],
+                 "sd_pooled": pooled[m][0], "dof_pooled": pooled[m][1]} for m in METRICS}
     # Pooled noise by replicate kind over every setting: each point's own run with its
     # same-state replicate, and with its new generation.
     for m in METRICS:
@@ -150,6 +172,7 @@ def analyse(spec, points):
                     dof += len(g) - 1
             noise[m]["sd_" + kind] = math.sqrt(ss / dof) if dof else float("nan")
             noise[m]["dof_" + kind] = dof
+    noise["D43_profile"] = {"sd_pooled_d43_rel": d43_sd, "dof_pooled": dof}
     return {"factors": factors, "table": table, "noise": noise}
 
 
@@ -175,12 +198,17 @@ def markdown(result):
                    f" | {fmt(r['deviation']['D43_profile'], 2)} | {fmt(r['max_overlap_ratio'], 2)} | "
                    f"{ {True: 'yes', False: 'no', None: '-'}[r['within_2_spreads']]} |")
     out.append("")
-    out.append("| metric | base mean | base sd | sd, same initial state | sd, new generation |")
-    out.append("| --- | --- | --- | --- | --- |")
+    out.append("| metric | base mean | base sd (3 runs) | sd pooled (the unit above) | sd, same initial state | sd, new generation |")
+    out.append("| --- | --- | --- | --- | --- | --- |")
     for m, n in result["noise"].items():
+        if m not in METRICS:
+            continue
         out.append(f"| `{m}` | {fmt(n['mean_base'])} | {fmt(n['sd_base'])} | "
+                   f"{fmt(n['sd_pooled'])} (dof {n['dof_pooled']}) | "
                    f"{fmt(n['sd_same_state'])} (dof {n['dof_same_state']}) | "
                    f"{fmt(n['sd_new_generation'])} (dof {n['dof_new_generation']}) |")
+    d = result["noise"]["D43_profile"]
+    out.append(f"| `D43_profile` (d43_rel per bin) | - | - | {fmt(d['sd_pooled_d43_rel'])} (dof {d['dof_pooled']}) | - | - |")
     return "\n".join(out) + "\n"
 
 
