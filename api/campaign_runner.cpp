@@ -7,7 +7,6 @@
 
 #include "db/store.hpp"
 #include "orchestrator/campaign_spec.hpp"
-#include "orchestrator/local_executor.hpp"
 #include "orchestrator/scheduler.hpp"
 
 namespace ss::api {
@@ -55,8 +54,10 @@ void CampaignRunner::loop() {
   std::optional<db::Store> store;
   try {
     store.emplace(options_.db_path);
-    // The service holds the database lock, so no other orchestrator owns a running run.
-    const auto requeued = store->requeue_running();
+    // The service holds the database lock, so no other orchestrator owns a running run. Slurm
+    // jobs outlive the service: the scheduler adopts them campaign by campaign instead.
+    const bool keeps_jobs = options_.executor.kind == campaign::ExecutorSettings::Kind::slurm;
+    const auto requeued = keeps_jobs ? 0 : store->requeue_running();
     if (requeued > 0) {
       store->add_event("service_resumed",
                        std::to_string(requeued) + " interrupted runs queued again");
@@ -85,13 +86,13 @@ void CampaignRunner::loop() {
     try {
       // The spec was validated when it was stored; its limits set the scheduler's.
       const auto spec = campaign::parse_campaign_spec(json::parse(next->spec_json));
-      campaign::LocalExecutor executor(
-          {options_.worker_binary, options_.db_path + ".work", options_.workers, 1, 5.0});
+      const auto executor =
+          campaign::make_executor(options_.executor, options_.db_path, options_.worker_binary);
       campaign::SchedulerOptions so;
       so.max_attempts = spec.limits.max_attempts;
       so.run_timeout_s = spec.limits.run_timeout_s;
       so.stop = &stop_;
-      campaign::Scheduler scheduler(*store, executor, so);
+      campaign::Scheduler scheduler(*store, *executor, so);
       const auto status = scheduler.run(next->id);
       errors.erase(next->id);
       if (status == db::CampaignStatus::running && !stop_.load()) {

@@ -21,6 +21,7 @@
 #include "api/server.hpp"
 #include "db/store.hpp"
 #include "engine/cli.hpp"
+#include "orchestrator/executor_factory.hpp"
 
 #ifndef SS_WEB_STATIC_DIR
 #define SS_WEB_STATIC_DIR "web_static"
@@ -36,18 +37,22 @@ namespace {
 constexpr const char* kUsage =
     "usage: spreadsense serve [--db PATH] [--port 8080] [--bind 127.0.0.1] [--workers N]\n"
     "                         [--token T] [--static DIR] [--demo]\n"
+    "                         [--executor local|slurm] [--slurm-... settings]\n"
     "  --db PATH      SQLite store (default spreadsense.db); PATH.work/ holds the runs' files\n"
     "  --port N       TCP port, 0 for any free one (default 8080)\n"
     "  --bind ADDR    address to listen on (default 127.0.0.1); any non-loopback address\n"
     "                 needs --token\n"
-    "  --workers N    worker processes for the embedded scheduler (default: the cores)\n"
     "  --token T      every POST then needs 'Authorization: Bearer T' (at least 16 printable\n"
     "                 characters; the SPREADSENSE_TOKEN environment variable works too)\n"
     "  --static DIR   the dashboard's folder (default: the source tree's web_static/)\n"
     "  --demo         submit the demo campaigns (function OAT, Sobol, Morris and a small\n"
     "                 spreading OAT) unless they are already in the store\n"
     "The first line on stdout is 'spreadsense serve: dashboard at http://ADDR:PORT/'.\n"
-    "SIGINT/SIGTERM stop it: running runs go back to the queue and resume at the next start.\n";
+    "SIGINT/SIGTERM stop it: running runs go back to the queue and resume at the next start\n"
+    "(with --executor slurm they run on and the next start adopts them).\n"
+    "Executor settings (the embedded scheduler's):\n";
+
+std::string usage() { return std::string(kUsage) + campaign::executor_usage(); }
 
 std::atomic<bool> g_stop{false};
 extern "C" void on_serve_signal(int) { g_stop.store(true); }
@@ -148,7 +153,7 @@ struct Options {
   std::string db = "spreadsense.db";
   int port = 8080;
   std::string bind = "127.0.0.1";
-  std::size_t workers = 0;
+  campaign::ExecutorSettings executor;
   std::string token;
   std::string static_dir = SS_WEB_STATIC_DIR;
   bool demo = false;
@@ -166,14 +171,19 @@ int cmd_serve(const std::vector<std::string>& args) {
   Options o;
   if (const char* env = std::getenv("SPREADSENSE_TOKEN")) o.token = env;
   auto bad = [](const std::string& why) {
-    std::cerr << "spreadsense serve: " << why << "\n" << kUsage;
+    std::cerr << "spreadsense serve: " << why << "\n" << usage();
     return kExitInvalid;
   };
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& s = args[i];
     const bool has_value = i + 1 < args.size();
+    try {
+      if (campaign::parse_executor_flag(args, i, o.executor)) continue;
+    } catch (const InputError& e) {
+      return bad(e.what());
+    }
     if (s == "--help" || s == "-h") {
-      std::cout << kUsage;
+      std::cout << usage();
       return kExitOk;
     } else if (s == "--db" && has_value) {
       o.db = args[++i];
@@ -183,10 +193,6 @@ int cmd_serve(const std::vector<std::string>& args) {
       o.port = static_cast<int>(*n);
     } else if (s == "--bind" && has_value) {
       o.bind = args[++i];
-    } else if (s == "--workers" && has_value) {
-      const auto n = parse_int(args[++i], 1, 1024);
-      if (!n) return bad("--workers must be an integer in [1, 1024], got \"" + args[i] + "\"");
-      o.workers = static_cast<std::size_t>(*n);
     } else if (s == "--token" && has_value) {
       o.token = args[++i];
     } else if (s == "--static" && has_value) {
@@ -198,6 +204,11 @@ int cmd_serve(const std::vector<std::string>& args) {
     }
   }
   if (o.db.empty()) return bad("--db must not be empty");
+  try {
+    campaign::finish_executor_settings(o.executor, o.db, self_binary());
+  } catch (const InputError& e) {
+    return bad(e.what());
+  }
   if (!o.token.empty() &&
       (o.token.size() < 16 || o.token.size() > 4096 || !printable_token(o.token)))
     return bad("the token must be 16 to 4096 printable characters without spaces");
@@ -216,11 +227,14 @@ int cmd_serve(const std::vector<std::string>& args) {
   try {
     db::Store store(o.db);
     DatabaseLock lock(o.db);
-    api::CampaignRunner runner({o.db, self_binary(), o.workers, 2.0});
+    api::CampaignRunner runner({o.db, self_binary(), o.executor, 2.0});
     api::RunnerControl control{[&runner] { runner.wake(); },
                                [&runner] { return runner.active_campaign(); }};
-    const int workers =
-        static_cast<int>(o.workers ? o.workers : std::max(1u, std::thread::hardware_concurrency()));
+    const bool slurm = o.executor.kind == campaign::ExecutorSettings::Kind::slurm;
+    const int workers = static_cast<int>(
+        slurm               ? o.executor.slurm.max_jobs
+        : o.executor.workers ? o.executor.workers
+                             : std::max(1u, std::thread::hardware_concurrency()));
     api::Api api({o.static_dir, o.token, workers, SS_VERSION}, store, control);
     api::Server server({o.bind, o.port, 1 << 20}, api);
     std::string error;
@@ -269,7 +283,8 @@ int cmd_serve(const std::vector<std::string>& args) {
     std::cout << "spreadsense serve: dashboard at http://" << host << ":" << server.port() << "/"
               << std::endl;
     std::cerr << "spreadsense serve: API at http://" << host << ":" << server.port()
-              << "/api/ (store " << o.db << ", " << workers << " workers"
+              << "/api/ (store " << o.db << ", " << workers
+              << (slurm ? " Slurm jobs at most, in " + o.executor.slurm.shared_dir : " workers")
               << (o.token.empty() ? "" : ", token required for POST") << "); Ctrl-C stops\n";
     while (!g_stop.load()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
     std::cerr << "spreadsense serve: stopping (running runs go back to the queue)\n";

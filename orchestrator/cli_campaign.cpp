@@ -12,7 +12,7 @@
 #include "engine/cli.hpp"
 #include "orchestrator/campaign_plan.hpp"
 #include "orchestrator/cli_util.hpp"
-#include "orchestrator/local_executor.hpp"
+#include "orchestrator/executor_factory.hpp"
 #include "orchestrator/report.hpp"
 #include "orchestrator/scheduler.hpp"
 #include "orchestrator/sha256.hpp"
@@ -21,11 +21,15 @@ namespace ss {
 
 namespace {
 
-constexpr const char* kUsage =
-    "usage: spreadsense campaign run FILE --db PATH [--workers N] [--json]\n"
+constexpr const char* kUsageHead =
+    "usage: spreadsense campaign run FILE --db PATH [--workers N] [--executor local|slurm]\n"
+    "                                [--slurm-... settings] [--json]\n"
     "       spreadsense campaign status --db PATH [ID] [--json]\n"
     "       spreadsense campaign report --db PATH ID [--json]\n"
-    "       spreadsense campaign cancel --db PATH ID\n";
+    "       spreadsense campaign cancel --db PATH ID\n"
+    "campaign run's executor:\n";
+
+std::string usage() { return std::string(kUsageHead) + campaign::executor_usage(); }
 
 std::atomic<bool> g_stop{false};
 extern "C" void on_stop_signal(int) { g_stop.store(true); }
@@ -33,7 +37,7 @@ extern "C" void on_stop_signal(int) { g_stop.store(true); }
 struct Args {
   std::string sub, file, db;
   std::optional<std::int64_t> id;
-  std::size_t workers = 0;
+  campaign::ExecutorSettings executor;
   bool json_out = false;
 };
 
@@ -120,14 +124,14 @@ int run_campaign(const Args& a) {
     sigaction(SIGINT, &sa, nullptr);
     sigaction(SIGTERM, &sa, nullptr);
 
-    campaign::LocalExecutor executor({cli::self_binary(), a.db + ".work", a.workers, 1, 5.0});
+    const auto executor = campaign::make_executor(a.executor, a.db, cli::self_binary());
     campaign::SchedulerOptions options;
     options.max_attempts = plan.spec.limits.max_attempts;
     options.run_timeout_s = plan.spec.limits.run_timeout_s;
     options.stop = &g_stop;
     const bool tty = !a.json_out && ::isatty(STDERR_FILENO);
     if (tty) options.on_progress = progress_bar;
-    campaign::Scheduler scheduler(store, executor, options);
+    campaign::Scheduler scheduler(store, *executor, options);
     status = scheduler.run(id);
     if (tty) std::fprintf(stderr, "\n");
   }
@@ -181,30 +185,33 @@ int cancel_campaign(const Args& a) {
 int cmd_campaign(const std::vector<std::string>& args) {
   Args a;
   if (args.empty()) {
-    std::cerr << kUsage;
+    std::cerr << usage();
     return kExitInvalid;
   }
   a.sub = args[0];
   if (a.sub == "--help" || a.sub == "-h") {
-    std::cout << kUsage;
+    std::cout << usage();
     return kExitOk;
   }
   auto bad = [](const std::string& why) {
-    std::cerr << "spreadsense campaign: " << why << "\n" << kUsage;
+    std::cerr << "spreadsense campaign: " << why << "\n" << usage();
     return kExitInvalid;
   };
   if (a.sub != "run" && a.sub != "status" && a.sub != "report" && a.sub != "cancel")
     return bad("unknown subcommand \"" + a.sub + "\"");
   for (std::size_t i = 1; i < args.size(); ++i) {
     const std::string& s = args[i];
+    if (a.sub == "run") {
+      try {
+        if (campaign::parse_executor_flag(args, i, a.executor)) continue;
+      } catch (const InputError& e) {
+        return bad(e.what());
+      }
+    }
     if (s == "--db" && i + 1 < args.size()) {
       a.db = args[++i];
     } else if (s == "--json") {
       a.json_out = true;
-    } else if (s == "--workers" && i + 1 < args.size() && a.sub == "run") {
-      const auto n = cli::parse_int(args[++i], 1, 1024);
-      if (!n) return bad("--workers must be an integer in [1, 1024], got \"" + args[i] + "\"");
-      a.workers = static_cast<std::size_t>(*n);
     } else if (!s.empty() && s[0] != '-' && a.sub == "run" && a.file.empty()) {
       a.file = s;
     } else if (!s.empty() && s[0] != '-' && a.sub != "run" && !a.id) {
@@ -217,6 +224,14 @@ int cmd_campaign(const std::vector<std::string>& args) {
   }
   if (a.db.empty()) return bad("--db PATH is required");
   if (a.sub == "run" && a.file.empty()) return bad("run needs a campaign FILE");
+  if (a.sub == "run") {
+    try {
+      // Before the database is opened: bad settings store nothing.
+      campaign::finish_executor_settings(a.executor, a.db, cli::self_binary());
+    } catch (const InputError& e) {
+      return bad(e.what());
+    }
+  }
   if ((a.sub == "report" || a.sub == "cancel") && !a.id) return bad(a.sub + " needs a campaign ID");
   if (a.sub != "run" && !cli::file_exists(a.db)) {
     std::cerr << "spreadsense campaign " << a.sub << ": no database at " << a.db << "\n";

@@ -60,6 +60,9 @@ class Executor {
   // After an orchestrator restart: takes over a job a previous orchestrator submitted, if it is
   // still alive in this executor (Slurm). false: it is gone and the run must be queued again.
   virtual bool adopt(const Job& job, const JobHandle& handle) = 0;
+  // Whether its jobs outlive the orchestrator (Slurm): a stopped scheduler then leaves them
+  // running, for the next start to adopt, instead of stopping them.
+  virtual bool keeps_jobs_when_stopped() const { return false; }
 };
 
 }  // namespace ss::campaign

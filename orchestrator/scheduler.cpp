@@ -265,8 +265,14 @@ db::CampaignStatus Scheduler::run(std::int64_t campaign_id) {
   double last_check = now_s();
   for (;;) {
     if (stopping() && !stop_sent) {
-      for (auto& [hash, f] : in_flight_) executor_.cancel(f.handle);
       stop_sent = true;
+      if (executor_.keeps_jobs_when_stopped()) {
+        // Cluster jobs run on; their runs stay running in the store and the next start adopts
+        // them.
+        in_flight_.clear();
+        break;
+      }
+      for (auto& [hash, f] : in_flight_) executor_.cancel(f.handle);
     }
     if (now_s() - last_check >= options_.store_check_s) {
       check_store(campaign_id, cancelling);

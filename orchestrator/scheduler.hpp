@@ -38,7 +38,8 @@ struct SchedulerOptions {
   double run_timeout_s = 3600;
   double poll_s = 0.2;         // longest wait on the executor per loop turn
   double store_check_s = 0.5;  // how often to look in the store for cancellations
-  // Set asynchronously (a signal) to stop: in-flight runs are stopped and queued again.
+  // Set asynchronously (a signal) to stop: in-flight runs are stopped and queued again, unless
+  // the executor keeps its jobs when stopped (Slurm): then they run on and are adopted later.
   const std::atomic<bool>* stop = nullptr;
   std::function<void(const CampaignState&)> on_progress;  // at most every 0.25 s, and at the end
 };

@@ -1,0 +1,805 @@
+#include "orchestrator/slurm_executor.hpp"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include "engine/cli.hpp"
+#include "engine/input_error.hpp"
+
+extern char** environ;
+
+namespace ss::campaign {
+
+namespace {
+
+double now_s() {
+  using namespace std::chrono;
+  return duration<double>(steady_clock::now().time_since_epoch()).count();
+}
+
+std::int64_t epoch_us() {
+  using namespace std::chrono;
+  return duration_cast<microseconds>(system_clock::now().time_since_epoch()).count();
+}
+
+bool is_hex_hash(const std::string& s) {
+  return !s.empty() && s.size() <= 128 && std::all_of(s.begin(), s.end(), [](char c) {
+    return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+  });
+}
+
+bool is_digits(const std::string& s) {
+  return !s.empty() && s.size() <= 18 &&
+         std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+
+std::optional<std::string> read_text(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return std::nullopt;
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+std::optional<json> read_json_object(const std::string& path) {
+  const auto text = read_text(path);
+  if (!text) return std::nullopt;
+  auto j = json::parse(*text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return std::nullopt;
+  return j;
+}
+
+std::string tail(std::string text, std::size_t max_bytes) {
+  while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
+  if (text.size() > max_bytes) text = "..." + text.substr(text.size() - max_bytes);
+  return text;
+}
+
+// A path that may travel as an argument and into sbatch's --output pattern: absolute, printable,
+// no '%' (Slurm expands it in file names).
+void check_path(const std::string& flag, const std::string& path) {
+  if (path.empty() || path[0] != '/')
+    throw InputError(flag, "must be an absolute path, got \"" + path + "\"");
+  if (path.size() > 1024) throw InputError(flag, "must be at most 1024 characters");
+  for (unsigned char c : path)
+    if (c < 0x20 || c == 0x7f || c == '%')
+      throw InputError(flag, "must not contain control characters or '%', got \"" + path + "\"");
+}
+
+struct ToolResult {
+  int rc = -1;  // exit status; -1 when it could not start, was killed or timed out
+  std::string out, err;
+};
+
+// Runs a Slurm command line without a shell: posix_spawn, argv, stdin from /dev/null.
+ToolResult run_tool(const std::vector<std::string>& args, double timeout_s) {
+  ToolResult r;
+  int out_pipe[2], err_pipe[2];
+  if (::pipe2(out_pipe, O_CLOEXEC) != 0) {
+    r.err = std::string("pipe2: ") + std::strerror(errno);
+    return r;
+  }
+  if (::pipe2(err_pipe, O_CLOEXEC) != 0) {
+    ::close(out_pipe[0]);
+    ::close(out_pipe[1]);
+    r.err = std::string("pipe2: ") + std::strerror(errno);
+    return r;
+  }
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_adddup2(&actions, out_pipe[1], STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, err_pipe[1], STDERR_FILENO);
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  sigset_t none, all;
+  sigemptyset(&none);
+  sigfillset(&all);
+  posix_spawnattr_setsigmask(&attr, &none);
+  sigset_t defaults;  // the orchestrator's handlers and SIGPIPE blocks are not the tool's
+  sigemptyset(&defaults);
+  for (int s : {SIGPIPE, SIGTERM, SIGINT, SIGHUP}) sigaddset(&defaults, s);
+  posix_spawnattr_setsigdefault(&attr, &defaults);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
+  std::vector<std::string> copy = args;
+  std::vector<char*> argv;
+  for (auto& a : copy) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = -1;
+  const int rc = ::posix_spawn(&pid, argv[0], &actions, &attr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  posix_spawnattr_destroy(&attr);
+  ::close(out_pipe[1]);
+  ::close(err_pipe[1]);
+  if (rc != 0) {
+    ::close(out_pipe[0]);
+    ::close(err_pipe[0]);
+    r.err = "cannot run " + args[0] + ": " + std::strerror(rc);
+    return r;
+  }
+  const double until = now_s() + timeout_s;
+  int fds[2] = {out_pipe[0], err_pipe[0]};
+  std::string* sinks[2] = {&r.out, &r.err};
+  bool timed_out = false;
+  while (fds[0] >= 0 || fds[1] >= 0) {
+    pollfd p[2];
+    nfds_t n = 0;
+    int which[2];
+    for (int i = 0; i < 2; ++i)
+      if (fds[i] >= 0) {
+        p[n] = {fds[i], POLLIN, 0};
+        which[n++] = i;
+      }
+    const double left = until - now_s();
+    if (left <= 0) {
+      timed_out = true;
+      break;
+    }
+    if (::poll(p, n, static_cast<int>(std::ceil(left * 1000))) < 0 && errno != EINTR) break;
+    for (nfds_t k = 0; k < n; ++k) {
+      if (!(p[k].revents & (POLLIN | POLLHUP | POLLERR))) continue;
+      char buf[4096];
+      const ssize_t got = ::read(p[k].fd, buf, sizeof buf);
+      if (got > 0) {
+        if (sinks[which[k]]->size() < (4 << 20)) sinks[which[k]]->append(buf, std::size_t(got));
+      } else if (got == 0 || (errno != EINTR && errno != EAGAIN)) {
+        ::close(fds[which[k]]);
+        fds[which[k]] = -1;
+      }
+    }
+  }
+  for (int fd : fds)
+    if (fd >= 0) ::close(fd);
+  if (timed_out) ::kill(pid, SIGKILL);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (timed_out) {
+    r.err = args[0] + " did not answer within " + std::to_string(int(timeout_s)) + " s";
+  } else if (WIFEXITED(status)) {
+    r.rc = WEXITSTATUS(status);
+  } else {
+    r.err += args[0] + " killed by signal " + std::to_string(WTERMSIG(status));
+  }
+  return r;
+}
+
+// Slurm's answer for a job id it no longer (or never) knew.
+bool says_invalid_job(const ToolResult& r) {
+  return r.rc > 0 && (r.err.find("Invalid job id") != std::string::npos ||
+                      r.err.find("invalid job id") != std::string::npos);
+}
+
+// Key=Value pairs of `scontrol -o show job` (one line per record).
+std::map<std::string, std::string> scontrol_fields(const std::string& line) {
+  std::map<std::string, std::string> out;
+  std::istringstream in(line);
+  std::string word;
+  while (in >> word) {
+    const auto eq = word.find('=');
+    if (eq != std::string::npos && eq > 0) out.emplace(word.substr(0, eq), word.substr(eq + 1));
+  }
+  return out;
+}
+
+const std::set<std::string>& reserved_sbatch_keys() {
+  // Set by the executor itself, or would turn the submission into something it does not track.
+  static const std::set<std::string> keys = {
+      "array",         "parsable", "wrap",          "output", "error",  "input",
+      "job-name",      "chdir",    "partition",     "time",   "ntasks", "cpus-per-task",
+      "ntasks-per-node", "dependency", "test-only", "wait",   "hold",   "export-file",
+      "batch",         "help",     "usage",         "version"};
+  return keys;
+}
+
+std::string minutes_for(double timeout_s) {
+  const double m = std::ceil(std::max(1.0, timeout_s) / 60.0);
+  return std::to_string(static_cast<long long>(std::min(m, 365.0 * 24 * 60)));
+}
+
+}  // namespace
+
+void validate(const SlurmExecutorOptions& o) {
+  check_path("--slurm-dir", o.shared_dir);
+  check_path("worker binary", o.worker_binary);
+  if (::access(o.worker_binary.c_str(), X_OK) != 0)
+    throw InputError("worker binary", "'" + o.worker_binary + "' is not executable");
+  if (!o.bin_dir.empty()) check_path("--slurm-bin", o.bin_dir);
+  static const std::regex partition(R"([A-Za-z0-9_.-]{1,64}(,[A-Za-z0-9_.-]{1,64}){0,15})");
+  if (!o.partition.empty() && !std::regex_match(o.partition, partition))
+    throw InputError("--slurm-partition",
+                     "must be a partition name of letters, digits, '_', '.' and '-' (or a "
+                     "comma-separated list of them), got \"" +
+                         o.partition + "\"");
+  static const std::regex time(
+      R"(\d{1,6}|\d{1,6}:\d{1,2}|\d{1,4}:\d{1,2}:\d{1,2}|\d{1,3}-\d{1,2}(:\d{1,2}(:\d{1,2})?)?)");
+  if (!o.time_limit.empty() && !std::regex_match(o.time_limit, time))
+    throw InputError("--slurm-time",
+                     "must be a Slurm time limit: MINUTES, MINUTES:SECONDS, HOURS:MINUTES:SECONDS, "
+                     "DAYS-HOURS, DAYS-HOURS:MINUTES or DAYS-HOURS:MINUTES:SECONDS, got \"" +
+                         o.time_limit + "\"");
+  if (o.cpus_per_run < 1 || o.cpus_per_run > 256)
+    throw InputError("--slurm-cpus", "must be an integer in [1, 256], got " +
+                                         std::to_string(o.cpus_per_run));
+  if (o.array_throttle < 0 || o.array_throttle > 100000)
+    throw InputError("--slurm-throttle", "must be an integer in [0, 100000] (0: no limit), got " +
+                                             std::to_string(o.array_throttle));
+  if (o.max_jobs < 1 || o.max_jobs > 100000)
+    throw InputError("--slurm-max-jobs",
+                     "must be an integer in [1, 100000], got " + std::to_string(o.max_jobs));
+  if (o.extra_sbatch.size() > 32)
+    throw InputError("--slurm-option", "at most 32 extra sbatch options");
+  static const std::regex option(R"(--([a-z][a-z0-9-]{0,39})=([A-Za-z0-9_.,:=@/+&|*!\[\]-]{1,200}))");
+  for (const auto& token : o.extra_sbatch) {
+    std::smatch m;
+    if (!std::regex_match(token, m, option))
+      throw InputError("--slurm-option",
+                       "must be one --key=value token (key: lowercase letters, digits, '-'; value: "
+                       "letters, digits and _ . , : = @ / + & | * ! [ ] -), got \"" +
+                           token + "\"");
+    if (reserved_sbatch_keys().count(m[1].str()))
+      throw InputError("--slurm-option", "--" + m[1].str() +
+                                             " is set by spreadsense itself (use the dedicated "
+                                             "flag, if any), got \"" +
+                                             token + "\"");
+  }
+  for (const char* name : {"sbatch", "squeue", "scontrol", "scancel"}) {
+    const std::string path = slurm_tool_path(o.bin_dir, name);
+    if (::access(path.c_str(), X_OK) != 0)
+      throw InputError("--slurm-bin", "no executable " + std::string(name) + " at " + path +
+                                          " (give the directory of the Slurm commands, or set "
+                                          "SS_SLURM_BIN)");
+  }
+  if (!(o.poll_interval_s >= 0) || !(o.lost_after_s >= 0) || !(o.tool_timeout_s > 0))
+    throw InputError("slurm timing", "intervals must be non-negative");
+}
+
+const std::string& slurm_task_script() {
+  static const std::string script = R"(#!/bin/bash
+# A spreadsense array task, written by spreadsense. Constant text: every value arrives as an
+# argument and is used quoted. $1 batch dir (its manifest has one "HASH ATTEMPT" line per task),
+# $2 spreadsense binary, $3 threads, $4 shared dir.
+set -u
+batch="$1"; worker="$2"; threads="$3"; root="$4"
+task="${SLURM_ARRAY_TASK_ID:?spreadsense: not run as an array task}"
+line=$(sed -n "$((task + 1))p" "$batch/manifest")
+hash="${line%% *}"; attempt="${line##* }"
+if ! [[ "$hash" =~ ^[0-9a-f]{1,128}$ && "$attempt" =~ ^[0-9]{1,9}$ && "$threads" =~ ^[0-9]{1,3}$ ]]; then
+  echo "spreadsense: bad manifest line $((task + 1)) in $batch/manifest" >&2
+  exit 2
+fi
+out="$root/$hash/attempt-$attempt"
+mkdir -p "$out" || exit 1
+started=$(date +%s.%N)
+"$worker" worker --job "$root/$hash/job.json" --out "$out" --threads "$threads" \
+  >"$out/stdout.log" 2>"$out/stderr.log" &
+pid=$!
+# scancel and the time limit send SIGTERM: pass it on and stay to write the status file.
+trap 'kill -TERM "$pid" 2>/dev/null' TERM INT
+while :; do
+  wait "$pid"; rc=$?
+  kill -0 "$pid" 2>/dev/null || break
+done
+ended=$(date +%s.%N)
+printf '{"exit_code":%d,"started_s":%s,"ended_s":%s,"slurm_job_id":%d,"array_job_id":%d,"array_task_id":%d}\n' \
+  "$rc" "$started" "$ended" "${SLURM_JOB_ID:-0}" "${SLURM_ARRAY_JOB_ID:-0}" "$task" \
+  >"$out/status.json.tmp" && mv -f "$out/status.json.tmp" "$out/status.json"
+exit "$rc"
+)";
+  return script;
+}
+
+SlurmState parse_slurm_state(const std::string& text) {
+  std::string s = text.substr(0, text.find_first_of(" \t\r\n+"));
+  static const std::map<std::string, SlurmState> names = {
+      {"PENDING", SlurmState::pending},
+      {"REQUEUED", SlurmState::pending},
+      {"REQUEUE_HOLD", SlurmState::pending},
+      {"REQUEUE_FED", SlurmState::pending},
+      {"RESV_DEL_HOLD", SlurmState::pending},
+      {"CONFIGURING", SlurmState::pending},
+      {"RUNNING", SlurmState::running},
+      {"RESIZING", SlurmState::running},
+      {"SIGNALING", SlurmState::running},
+      {"STAGE_OUT", SlurmState::completing},
+      {"COMPLETING", SlurmState::completing},
+      {"SUSPENDED", SlurmState::suspended},
+      {"STOPPED", SlurmState::suspended},
+      {"COMPLETED", SlurmState::completed},
+      {"FAILED", SlurmState::failed},
+      {"TIMEOUT", SlurmState::timeout},
+      {"NODE_FAIL", SlurmState::node_fail},
+      {"OUT_OF_MEMORY", SlurmState::out_of_memory},
+      {"PREEMPTED", SlurmState::preempted},
+      {"CANCELLED", SlurmState::cancelled},
+      {"BOOT_FAIL", SlurmState::boot_fail},
+      {"DEADLINE", SlurmState::deadline},
+      {"SPECIAL_EXIT", SlurmState::special_exit},
+      {"REVOKED", SlurmState::revoked},
+  };
+  const auto it = names.find(s);
+  return it == names.end() ? SlurmState::unknown : it->second;
+}
+
+bool is_final(SlurmState s) {
+  switch (s) {
+    case SlurmState::pending:
+    case SlurmState::running:
+    case SlurmState::completing:
+    case SlurmState::suspended:
+    case SlurmState::unknown:
+      return false;
+    default:
+      return true;
+  }
+}
+
+void apply_task_end(const TaskEnd& e, FinishedJob& f) {
+  const auto exited = [&](int code) {
+    f.end = FinishedJob::End::exited;
+    f.exit_code = code;
+  };
+  // The task's own status file knows the worker's exit code best; Slurm's is the batch
+  // script's, which passes the worker's on.
+  const auto exit_code = [&]() -> std::optional<int> {
+    if (e.status_exit_code) return e.status_exit_code;
+    return e.slurm_exit_code;
+  };
+  switch (e.state) {
+    case SlurmState::completed:
+    case SlurmState::failed:
+    case SlurmState::special_exit:
+    case SlurmState::unknown: {  // unknown: Slurm forgot the task; its status file speaks
+      if (!exit_code() && e.slurm_signal != 0) {
+        f.end = FinishedJob::End::signalled;
+        f.signal = e.slurm_signal;
+        break;
+      }
+      if (!exit_code()) {
+        f.end = FinishedJob::End::lost;
+        f.error = "the task ended without a status file and Slurm gave no exit code";
+        break;
+      }
+      exited(*exit_code());
+      if (*exit_code() == 0 && !e.result_valid)
+        f.error = "Slurm task reported success but wrote no valid result.json";
+      break;
+    }
+    case SlurmState::timeout:
+    case SlurmState::deadline:
+      f.end = FinishedJob::End::signalled;
+      f.signal = SIGTERM;
+      f.timed_out = true;
+      break;
+    case SlurmState::cancelled:
+      if (e.cancel_requested) {
+        f.end = FinishedJob::End::signalled;
+        f.signal = SIGTERM;
+        f.cancelled = true;
+      } else {
+        // Someone else's scancel: counted against the run's attempts, so it cannot loop.
+        f.end = FinishedJob::End::lost;
+        f.error = "cancelled outside spreadsense (scancel by a user or an administrator)";
+      }
+      break;
+    case SlurmState::node_fail:
+      f.end = FinishedJob::End::lost;
+      f.error = "Slurm NODE_FAIL: the node running the task failed";
+      break;
+    case SlurmState::preempted:
+      f.end = FinishedJob::End::lost;
+      f.error = "Slurm PREEMPTED: the task gave way to a higher-priority job";
+      break;
+    case SlurmState::boot_fail:
+      f.end = FinishedJob::End::lost;
+      f.error = "Slurm BOOT_FAIL: the node failed to boot";
+      break;
+    case SlurmState::out_of_memory:
+      f.end = FinishedJob::End::lost;
+      f.error = "Slurm OUT_OF_MEMORY: the task exceeded its memory (give --slurm-option=--mem=...)";
+      break;
+    case SlurmState::revoked:
+      f.end = FinishedJob::End::lost;
+      f.error = "Slurm REVOKED: the job was revoked (federation)";
+      break;
+    default:
+      f.end = FinishedJob::End::lost;
+      f.error = "the task is not over (internal error)";
+  }
+  if (e.cancel_requested && f.end != FinishedJob::End::exited) f.cancelled = true;
+}
+
+SlurmExecutor::SlurmExecutor(SlurmExecutorOptions options) : options_(std::move(options)) {
+  if (options_.bin_dir.empty())
+    if (const char* env = std::getenv("SS_SLURM_BIN"); env && *env) options_.bin_dir = env;
+  validate(options_);
+  while (options_.shared_dir.size() > 1 && options_.shared_dir.back() == '/')
+    options_.shared_dir.pop_back();
+  make_dirs(options_.shared_dir + "/batches");
+}
+
+std::string SlurmExecutor::tool(const std::string& name) const {
+  return slurm_tool_path(options_.bin_dir, name);
+}
+
+std::string slurm_tool_path(const std::string& bin_dir, const std::string& name) {
+  if (!bin_dir.empty()) return bin_dir + "/" + name;
+  if (const char* path = std::getenv("PATH")) {
+    std::istringstream dirs(path);
+    std::string dir;
+    while (std::getline(dirs, dir, ':')) {
+      if (dir.empty()) continue;
+      const std::string candidate = dir + "/" + name;
+      if (::access(candidate.c_str(), X_OK) == 0) return candidate;
+    }
+  }
+  return "/usr/bin/" + name;
+}
+
+std::vector<std::string> SlurmExecutor::sbatch_args(const std::string& batch_dir,
+                                                    std::size_t count, double timeout_s) const {
+  std::string array = "--array=0-" + std::to_string(count - 1);
+  if (options_.array_throttle > 0) array += "%" + std::to_string(options_.array_throttle);
+  std::vector<std::string> args = {tool("sbatch"),
+                                   "--parsable",
+                                   array,
+                                   "--job-name=spreadsense",
+                                   "--ntasks=1",
+                                   "--cpus-per-task=" + std::to_string(options_.cpus_per_run),
+                                   "--time=" + (options_.time_limit.empty()
+                                                    ? minutes_for(timeout_s)
+                                                    : options_.time_limit),
+                                   "--chdir=" + batch_dir,
+                                   "--output=" + batch_dir + "/task-%a.out"};
+  if (!options_.partition.empty()) args.push_back("--partition=" + options_.partition);
+  for (const auto& o : options_.extra_sbatch) args.push_back(o);
+  args.insert(args.end(), {batch_dir + "/task.sh", batch_dir, options_.worker_binary,
+                           std::to_string(options_.cpus_per_run), options_.shared_dir});
+  return args;
+}
+
+JobHandle SlurmExecutor::submit(const Job& job) {
+  if (!is_hex_hash(job.run_hash))
+    throw std::runtime_error("run hash '" + job.run_hash + "' is not lowercase hex");
+  if (job.attempt < 1 || job.attempt > 999999999)
+    throw std::runtime_error("attempt " + std::to_string(job.attempt) + " out of range");
+  const std::string job_dir = options_.shared_dir + "/" + job.run_hash;
+  const std::string out_dir = job_dir + "/attempt-" + std::to_string(job.attempt);
+  make_dirs(out_dir);
+  write_file_atomic(job_dir + "/job.json", job.scene_json);
+  // Never read a previous submission's files as this one's.
+  for (const char* f : {"result.json", "status.json", "slurm.json"})
+    std::remove((out_dir + "/" + f).c_str());
+
+  // Tickets: microseconds since the epoch, strictly increasing, so they stay unique across
+  // orchestrator restarts.
+  last_ticket_ = std::max(last_ticket_ + 1, epoch_us());
+  Task t;
+  t.job = job;
+  t.handle = JobHandle{last_ticket_};
+  t.out_dir = out_dir;
+  t.submitted = now_s();
+  tasks_[t.handle.id] = std::move(t);
+  return JobHandle{last_ticket_};
+}
+
+void SlurmExecutor::flush_submissions() {
+  std::vector<Task*> batch;
+  for (auto& [id, t] : tasks_)
+    if (t.array_job.empty() && !t.submit_error && !t.cancel_requested) batch.push_back(&t);
+  if (batch.empty()) return;
+  const std::string batch_dir =
+      options_.shared_dir + "/batches/" + std::to_string(batch.front()->handle.id);
+  double timeout_s = 0;
+  std::string manifest;
+  for (const Task* t : batch) {
+    manifest += t->job.run_hash + " " + std::to_string(t->job.attempt) + "\n";
+    timeout_s = std::max(timeout_s, t->job.timeout_s);
+  }
+  std::string error;
+  try {
+    make_dirs(batch_dir);
+    write_file_atomic(batch_dir + "/manifest", manifest);
+    write_file_atomic(batch_dir + "/task.sh", slurm_task_script());
+    ::chmod((batch_dir + "/task.sh").c_str(), 0755);
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+  std::string array_job;
+  if (error.empty()) {
+    const auto r = run_tool(sbatch_args(batch_dir, batch.size(), timeout_s),
+                            options_.tool_timeout_s);
+    // --parsable prints "JOBID" or "JOBID;CLUSTER".
+    const std::string id = r.out.substr(0, r.out.find_first_of(";\r\n"));
+    if (r.rc == 0 && is_digits(id)) {
+      array_job = id;
+    } else {
+      error = "sbatch failed" + (r.rc > 0 ? " (exit " + std::to_string(r.rc) + ")" : "") + ": " +
+              tail(r.err.empty() ? r.out : r.err, 600);
+    }
+  }
+  for (std::size_t i = 0; i < batch.size(); ++i) {
+    Task& t = *batch[i];
+    if (!error.empty()) {
+      t.submit_error = error;
+      continue;
+    }
+    t.array_job = array_job;
+    t.index = i;
+    // What a restarted orchestrator adopts the job by.
+    const json record = {{"handle", t.handle.id},
+                         {"array_job_id", array_job},
+                         {"array_task_id", i},
+                         {"batch_dir", batch_dir}};
+    try {
+      write_file_atomic(t.out_dir + "/slurm.json", record.dump() + "\n");
+    } catch (const std::exception&) {
+      // Only adoption after a restart needs it; this orchestrator tracks the job in memory.
+    }
+  }
+}
+
+void SlurmExecutor::flush_cancels() {
+  std::vector<std::string> args = {tool("scancel")};
+  for (auto& [id, t] : tasks_) {
+    if (t.cancel_requested && !t.cancel_sent && !t.array_job.empty()) {
+      args.push_back(slurm_id(t));
+      t.cancel_sent = true;
+    }
+  }
+  if (args.size() > 1) run_tool(args, options_.tool_timeout_s);
+}
+
+FinishedJob SlurmExecutor::finish(const Task& t, const TaskEnd& e) const {
+  FinishedJob f;
+  f.handle = t.handle;
+  f.run_hash = t.job.run_hash;
+  f.attempt = t.job.attempt;
+  f.result_path = t.out_dir + "/result.json";
+  TaskEnd end = e;
+  end.result_valid = read_json_object(f.result_path).has_value();
+  const auto status = read_json_object(t.out_dir + "/status.json");
+  if (status && status->contains("exit_code") && (*status)["exit_code"].is_number_integer())
+    end.status_exit_code = (*status)["exit_code"].get<int>();
+  apply_task_end(end, f);
+  if (status && status->value("ended_s", 0.0) > 0)
+    f.wall_s = status->value("ended_s", 0.0) - status->value("started_s", 0.0);
+  else
+    f.wall_s = now_s() - t.submitted;
+  if (!f.error.empty() && !t.array_job.empty()) f.error += " (Slurm job " + slurm_id(t) + ")";
+  // The worker's own last words, as the local executor reports them.
+  if (f.end == FinishedJob::End::exited && f.exit_code != 0) {
+    for (const auto& line : [&] {
+           std::vector<std::string> lines;
+           std::istringstream in(read_text(t.out_dir + "/stdout.log").value_or(""));
+           for (std::string l; std::getline(in, l);) lines.push_back(l);
+           return lines;
+         }()) {
+      const auto j = json::parse(line, nullptr, false);
+      if (j.is_object() && j.value("event", "") == "error") f.error = j.value("message", "");
+    }
+    if (f.error.empty()) f.error = tail(read_text(t.out_dir + "/stderr.log").value_or(""), 600);
+  }
+  return f;
+}
+
+void SlurmExecutor::refresh(std::vector<FinishedJob>& finished) {
+  std::set<std::string> arrays;
+  for (const auto& [id, t] : tasks_)
+    if (!t.array_job.empty()) arrays.insert(t.array_job);
+  if (arrays.empty()) return;
+
+  // 1. squeue: every task still queued or running, one line each (--array).
+  std::string list;
+  for (const auto& a : arrays) list += (list.empty() ? "" : ",") + a;
+  const auto q = run_tool({tool("squeue"), "--noheader", "--array", "--jobs=" + list,
+                           "--format=%F|%K|%T"},
+                          options_.tool_timeout_s);
+  if (q.rc != 0 && !says_invalid_job(q)) return;  // Slurm unreachable: conclude nothing
+  std::map<std::string, SlurmState> queued;       // "ARRAY_TASK"
+  std::istringstream lines(q.rc == 0 ? q.out : "");
+  for (std::string line; std::getline(lines, line);) {
+    const auto a = line.find('|'), b = line.rfind('|');
+    if (a == std::string::npos || a == b) continue;
+    queued[line.substr(0, a) + "_" + line.substr(a + 1, b - a - 1)] =
+        parse_slurm_state(line.substr(b + 1));
+  }
+
+  const double now = now_s();
+  for (auto it = tasks_.begin(); it != tasks_.end();) {
+    Task& t = it->second;
+    if (t.array_job.empty()) {
+      ++it;
+      continue;
+    }
+    const std::string id = slurm_id(t);
+    std::optional<TaskEnd> end;
+    const auto in_queue = queued.find(id);
+    if (in_queue != queued.end() && !is_final(in_queue->second)) {
+      t.missing_since = -1;
+    } else if (in_queue != queued.end()) {
+      end = TaskEnd{};
+      end->state = in_queue->second;
+    } else {
+      // 2. scontrol: a task that left the queue is remembered for MinJobAge (300 s default).
+      const auto s = run_tool({tool("scontrol"), "--oneliner", "show", "job", id},
+                              options_.tool_timeout_s);
+      std::optional<std::map<std::string, std::string>> fields;
+      if (s.rc == 0) {
+        std::istringstream records(s.out);
+        for (std::string rec; std::getline(records, rec);) {
+          auto f = scontrol_fields(rec);
+          // A pending array's record covers several tasks; a split one names its task id.
+          if (f.count("ArrayTaskId") && f["ArrayTaskId"] != std::to_string(t.index) &&
+              f["ArrayTaskId"].find_first_of("-,") == std::string::npos)
+            continue;
+          fields = std::move(f);
+          break;
+        }
+      }
+      if (fields && fields->count("JobState")) {
+        const SlurmState state = parse_slurm_state((*fields)["JobState"]);
+        if (is_final(state)) {
+          TaskEnd e;
+          e.state = state;
+          const std::string code = (*fields)["ExitCode"];
+          const auto colon = code.find(':');
+          if (colon != std::string::npos && is_digits(code.substr(0, colon)) &&
+              is_digits(code.substr(colon + 1))) {
+            e.slurm_exit_code = std::stoi(code.substr(0, colon));
+            e.slurm_signal = std::stoi(code.substr(colon + 1));
+          }
+          end = e;
+        } else {
+          t.missing_since = -1;
+        }
+      } else if (s.rc != 0 && !says_invalid_job(s)) {
+        // Slurm unreachable: wait.
+      } else {
+        // 3. The status file: Slurm no longer knows the task.
+        if (read_json_object(t.out_dir + "/status.json")) {
+          end = TaskEnd{};
+        } else {
+          if (t.missing_since < 0) t.missing_since = now;
+          if (now - t.missing_since >= options_.lost_after_s) {
+            FinishedJob f;
+            f.handle = t.handle;
+            f.run_hash = t.job.run_hash;
+            f.attempt = t.job.attempt;
+            f.result_path = t.out_dir + "/result.json";
+            f.end = FinishedJob::End::lost;
+            f.cancelled = t.cancel_requested;
+            f.error = "Slurm no longer knows job " + id + " and it left no status file";
+            f.wall_s = now - t.submitted;
+            finished.push_back(std::move(f));
+            it = tasks_.erase(it);
+            continue;
+          }
+        }
+      }
+    }
+    if (end) {
+      end->cancel_requested = t.cancel_requested;
+      finished.push_back(finish(t, *end));
+      it = tasks_.erase(it);
+      continue;
+    }
+    ++it;
+  }
+}
+
+std::vector<FinishedJob> SlurmExecutor::poll(double wait_s) {
+  std::vector<FinishedJob> finished;
+  flush_submissions();
+  flush_cancels();
+  // Jobs that never reached Slurm end at once: sbatch refused them, or they were cancelled first.
+  for (auto it = tasks_.begin(); it != tasks_.end();) {
+    Task& t = it->second;
+    if (t.array_job.empty() && (t.submit_error || t.cancel_requested)) {
+      FinishedJob f;
+      f.handle = t.handle;
+      f.run_hash = t.job.run_hash;
+      f.attempt = t.job.attempt;
+      f.result_path = t.out_dir + "/result.json";
+      f.end = t.submit_error ? FinishedJob::End::lost : FinishedJob::End::signalled;
+      f.signal = t.submit_error ? 0 : SIGTERM;
+      f.cancelled = t.cancel_requested;
+      f.error = t.submit_error.value_or("");
+      finished.push_back(std::move(f));
+      it = tasks_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  const double until = now_s() + std::max(0.0, wait_s);
+  for (;;) {
+    if (now_s() - last_refresh_ >= options_.poll_interval_s) {
+      last_refresh_ = now_s();
+      refresh(finished);
+    }
+    if (!finished.empty() || tasks_.empty()) break;
+    const double left = until - now_s();
+    if (left <= 0) break;
+    const double next = last_refresh_ + options_.poll_interval_s - now_s();
+    std::this_thread::sleep_for(std::chrono::duration<double>(std::min(left, std::max(next, 0.01))));
+  }
+  return finished;
+}
+
+void SlurmExecutor::cancel(const JobHandle& handle) {
+  const auto it = tasks_.find(handle.id);
+  if (it != tasks_.end()) it->second.cancel_requested = true;
+}
+
+std::optional<JobProgress> SlurmExecutor::progress(const JobHandle& handle) const {
+  const auto it = tasks_.find(handle.id);
+  if (it == tasks_.end()) return std::nullopt;
+  // The last progress line of the worker's stdout, which the task writes to the shared dir.
+  std::ifstream f(it->second.out_dir + "/stdout.log", std::ios::binary | std::ios::ate);
+  if (!f) return std::nullopt;
+  const std::streamoff size = f.tellg();
+  const std::streamoff from = std::max<std::streamoff>(0, size - 4096);
+  f.seekg(from);
+  std::string text(static_cast<std::size_t>(size - from), '\0');
+  f.read(text.data(), static_cast<std::streamsize>(text.size()));
+  std::optional<JobProgress> p;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    const auto j = json::parse(line, nullptr, false);
+    if (!j.is_object() || j.value("event", "") != "progress") continue;
+    p = JobProgress{j.value("phase", ""), j.value("fraction", 0.0), j.value("eta_s", -1.0)};
+  }
+  return p;
+}
+
+bool SlurmExecutor::adopt(const Job& job, const JobHandle& handle) {
+  if (!is_hex_hash(job.run_hash) || job.attempt < 1) return false;
+  const std::string out_dir =
+      options_.shared_dir + "/" + job.run_hash + "/attempt-" + std::to_string(job.attempt);
+  const auto record = read_json_object(out_dir + "/slurm.json");
+  // No record: the previous orchestrator died before sbatch accepted the job.
+  if (!record || !(*record)["handle"].is_number_integer() ||
+      (*record)["handle"].get<std::int64_t>() != handle.id || !(*record)["array_job_id"].is_string() ||
+      !(*record)["array_task_id"].is_number_unsigned())
+    return false;
+  const std::string array_job = (*record)["array_job_id"].get<std::string>();
+  if (!is_digits(array_job)) return false;
+  Task t;
+  t.job = job;
+  t.handle = handle;
+  t.out_dir = out_dir;
+  t.array_job = array_job;
+  t.index = (*record)["array_task_id"].get<std::size_t>();
+  t.submitted = now_s();
+  // Still known to Slurm, or finished with a status file: ours to report. Otherwise it is gone
+  // (finished long ago without a trace, or never ran) and the run must be queued again.
+  if (!read_json_object(out_dir + "/status.json")) {
+    const auto s = run_tool({tool("scontrol"), "--oneliner", "show", "job", slurm_id(t)},
+                            options_.tool_timeout_s);
+    if (says_invalid_job(s)) return false;
+  }
+  last_ticket_ = std::max(last_ticket_, handle.id);
+  tasks_[handle.id] = std::move(t);
+  return true;
+}
+
+}  // namespace ss::campaign

@@ -1,0 +1,91 @@
+# A throw-away single-node Slurm cluster on localhost, for tests/slurm/run.sh (sourced).
+# Everything lives under $SLURM_TEST_DIR; nothing in /etc is touched: the daemons and the
+# client commands find the configuration through SLURM_CONF and munge through its socket.
+# Defines slurm_cluster_start and slurm_cluster_stop; needs root (slurmd runs jobs as root here).
+
+slurm_cluster_install() {
+  local missing=()
+  for p in munge slurmctld slurmd slurm-client; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [ ${#missing[@]} -gt 0 ]; then
+    echo "slurm test: installing ${missing[*]}"
+    DEBIAN_FRONTEND=noninteractive apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  fi
+}
+
+slurm_cluster_start() {
+  local t="$SLURM_TEST_DIR"
+  mkdir -p "$t/munge" "$t/state" "$t/spool" "$t/log"
+  chmod 700 "$t/munge"
+  # munged refuses a key that others can read, and wants its own directories private.
+  dd if=/dev/urandom of="$t/munge/munge.key" bs=1024 count=1 status=none
+  chmod 400 "$t/munge/munge.key"
+  munged --force --key-file="$t/munge/munge.key" --socket="$t/munge/munge.socket" \
+    --pid-file="$t/munge/munged.pid" --log-file="$t/munge/munged.log" \
+    --seed-file="$t/munge/munged.seed"
+  local cpus; cpus=$(nproc)
+  # Ports away from the defaults, so that a real Slurm on the machine is not disturbed.
+  cat > "$t/slurm.conf" <<CONF
+ClusterName=spreadsense-test
+SlurmctldHost=localhost
+SlurmctldPort=${SLURM_TEST_PORT:-16817}
+SlurmdPort=$(( ${SLURM_TEST_PORT:-16817} + 1 ))
+SlurmUser=root
+SlurmdUser=root
+AuthType=auth/munge
+CredType=cred/munge
+AuthInfo=socket=$t/munge/munge.socket
+StateSaveLocation=$t/state
+SlurmdSpoolDir=$t/spool
+SlurmctldPidFile=$t/slurmctld.pid
+SlurmdPidFile=$t/slurmd.pid
+SlurmctldLogFile=$t/log/slurmctld.log
+SlurmdLogFile=$t/log/slurmd.log
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+JobAcctGatherType=jobacct_gather/none
+AccountingStorageType=accounting_storage/none
+SelectType=select/cons_tres
+SelectTypeParameters=CR_CPU
+SchedulerType=sched/backfill
+SchedulerParameters=sched_interval=2
+MpiDefault=none
+ReturnToService=2
+MinJobAge=300
+KillWait=5
+InactiveLimit=0
+SlurmctldTimeout=30
+SlurmdTimeout=30
+NodeName=localhost CPUs=$cpus RealMemory=1000 State=UNKNOWN
+PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP
+CONF
+  export SLURM_CONF="$t/slurm.conf"
+  slurmctld -c -i >"$t/log/slurmctld.out" 2>&1
+  slurmd -c >"$t/log/slurmd.out" 2>&1
+  local i
+  for i in $(seq 1 60); do
+    if sinfo --noheader --nodes=localhost --format=%t 2>/dev/null | grep -qx "idle"; then
+      echo "slurm test: node localhost idle after ${i}x0.5 s ($cpus CPUs)"
+      return 0
+    fi
+    sleep 0.5
+  done
+  echo "slurm test: the node never became idle" >&2
+  sinfo -N -l >&2 || true
+  tail -20 "$t/log/slurmctld.log" "$t/log/slurmd.log" "$t/munge/munged.log" >&2 || true
+  return 1
+}
+
+slurm_cluster_stop() {
+  local t="$SLURM_TEST_DIR" f pid
+  [ -n "${SLURM_CONF:-}" ] && scancel --quiet --user=root 2>/dev/null || true
+  for f in "$t/slurmd.pid" "$t/slurmctld.pid" "$t/munge/munged.pid"; do
+    [ -f "$f" ] || continue
+    pid=$(cat "$f")
+    kill "$pid" 2>/dev/null || true
+    for _ in $(seq 1 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+    kill -9 "$pid" 2>/dev/null || true
+  done
+}
