@@ -274,7 +274,7 @@ void validate(const SlurmExecutorOptions& o) {
 }
 
 const std::string& slurm_task_script() {
-  static const std::string script = R"(#!/bin/bash
+  static const std::string script = R"SH(#!/bin/bash
 # A spreadsense array task, written by spreadsense. Constant text: every value arrives as an
 # argument and is used quoted. $1 batch dir (its manifest has one "HASH ATTEMPT" line per task),
 # $2 spreadsense binary, $3 threads, $4 shared dir.
@@ -304,7 +304,7 @@ printf '{"exit_code":%d,"started_s":%s,"ended_s":%s,"slurm_job_id":%d,"array_job
   "$rc" "$started" "$ended" "${SLURM_JOB_ID:-0}" "${SLURM_ARRAY_JOB_ID:-0}" "$task" \
   >"$out/status.json.tmp" && mv -f "$out/status.json.tmp" "$out/status.json"
 exit "$rc"
-)";
+)SH";
   return script;
 }
 
@@ -369,7 +369,7 @@ void apply_task_end(const TaskEnd& e, FinishedJob& f) {
     case SlurmState::failed:
     case SlurmState::special_exit:
     case SlurmState::unknown: {  // unknown: Slurm forgot the task; its status file speaks
-      if (!exit_code() && e.slurm_signal != 0) {
+      if (!e.status_exit_code && e.slurm_signal != 0) {  // killed before it could say
         f.end = FinishedJob::End::signalled;
         f.signal = e.slurm_signal;
         break;
