@@ -183,10 +183,15 @@ ToolResult run_tool(const std::vector<std::string>& args, double timeout_s) {
   return r;
 }
 
-// Slurm's answer for a job id it no longer (or never) knew.
+// Slurm's answer for a job id it no longer (or never) knew: "Invalid job id specified", or, for
+// a task of an array whose pending rest was cancelled, "Job 12_5 not found".
 bool says_invalid_job(const ToolResult& r) {
-  return r.rc > 0 && (r.err.find("Invalid job id") != std::string::npos ||
-                      r.err.find("invalid job id") != std::string::npos);
+  if (r.rc <= 0) return false;
+  std::string text = r.err + r.out;
+  std::transform(text.begin(), text.end(), text.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return text.find("invalid job id") != std::string::npos ||
+         text.find("not found") != std::string::npos;
 }
 
 // Key=Value pairs of `scontrol -o show job` (one line per record).
@@ -678,6 +683,10 @@ void SlurmExecutor::refresh(std::vector<FinishedJob>& finished) {
         // 3. The status file: Slurm no longer knows the task.
         if (read_json_object(t.out_dir + "/status.json")) {
           end = TaskEnd{};
+        } else if (t.cancel_sent) {
+          // Cancelled while pending: it never ran, and Slurm drops such tasks at once.
+          end = TaskEnd{};
+          end->state = SlurmState::cancelled;
         } else {
           if (t.missing_since < 0) t.missing_since = now;
           if (now - t.missing_since >= options_.lost_after_s) {

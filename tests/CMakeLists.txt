@@ -39,4 +39,9 @@ if(NOT SS_ENGINE_ONLY)
   # The reference OAT design at smoke fidelity, end to end on local workers (about a minute).
   add_test(NAME campaign_smoke COMMAND bash ${PROJECT_SOURCE_DIR}/tests/campaign_smoke.sh $<TARGET_FILE:spreadsense>)
   set_tests_properties(campaign_smoke PROPERTIES TIMEOUT 900)
+
+  # The Slurm executor against a real single-node Slurm on localhost (munge, slurmctld, slurmd
+  # from Debian; scripts/setup.sh installs them): about a minute. Needs root; skipped otherwise.
+  add_test(NAME slurm_cluster COMMAND bash ${PROJECT_SOURCE_DIR}/tests/slurm/run.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(slurm_cluster PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
 endif()

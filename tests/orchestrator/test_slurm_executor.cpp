@@ -78,6 +78,7 @@ d="$(cd "$(dirname "$0")" && pwd)"
 id="${@: -1}"
 [[ "$id" =~ ^[0-9_]+$ ]] || exit 3
 if [ -f "$d/scontrol.$id" ]; then cat "$d/scontrol.$id"; exit 0; fi
+if [ -f "$d/scontrol.not_found" ]; then echo "Job $id not found" >&2; exit 1; fi
 echo "slurm_load_jobs error: Invalid job id specified" >&2; exit 1
 )SH";
 constexpr const char* kFakeScancel = R"SH(#!/bin/bash
@@ -357,6 +358,27 @@ TEST(SlurmExecutor, SbatchFailureEndsTheJobsWithItsMessage) {
     EXPECT_NE(j.error.find("invalid partition specified"), std::string::npos) << j.error;
   }
   EXPECT_EQ(ex.running(), 0u);
+}
+
+// Real Slurm 22.05: once the pending rest of an array is cancelled, `scontrol show job 12_5`
+// answers "Job 12_5 not found" and no status file will ever come.
+TEST(SlurmExecutor, CancelledPendingTaskThatSlurmDroppedIsCancelledAtOnce) {
+  FakeSlurm fake;
+  auto o = fake.options();
+  o.lost_after_s = 3600;  // it must not take the lost-task route
+  SlurmExecutor ex(o);
+  const auto h = ex.submit(job_for(hash_of(3)));
+  ex.poll(0);
+  ex.cancel(h);
+  EXPECT_TRUE(ex.poll(0).empty());  // scancel sent; squeue still lists it
+  EXPECT_EQ(read_file(fake.bin + "/scancel.calls"), "100_0\n");
+  fake.set_squeue("");
+  std::filesystem::remove(fake.bin + "/scontrol.100_0");
+  write_file(fake.bin + "/scontrol.not_found", "");
+  const auto f = poll_some(ex);
+  ASSERT_EQ(f.size(), 1u);
+  EXPECT_TRUE(f[0].cancelled);
+  EXPECT_EQ(f[0].end, FinishedJob::End::signalled);
 }
 
 TEST(SlurmExecutor, CancelBeforeSubmissionNeverReachesSlurm) {

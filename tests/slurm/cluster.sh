@@ -26,12 +26,25 @@ slurm_cluster_start() {
     --pid-file="$t/munge/munged.pid" --log-file="$t/munge/munged.log" \
     --seed-file="$t/munge/munged.seed"
   local cpus; cpus=$(nproc)
-  # Ports away from the defaults, so that a real Slurm on the machine is not disturbed.
+  # Two free ports in a row, away from the defaults: neither a real Slurm on the machine nor
+  # another run of this test is disturbed.
+  local port="${SLURM_TEST_PORT:-$(python3 - <<'PY'
+import random, socket
+for _ in range(200):
+    p = random.randrange(20000, 60000, 2)
+    try:
+        for q in (p, p + 1):
+            s = socket.socket(); s.bind(("127.0.0.1", q)); s.close()
+        print(p); break
+    except OSError:
+        pass
+PY
+)}"
   cat > "$t/slurm.conf" <<CONF
 ClusterName=spreadsense-test
 SlurmctldHost=localhost
-SlurmctldPort=${SLURM_TEST_PORT:-16817}
-SlurmdPort=$(( ${SLURM_TEST_PORT:-16817} + 1 ))
+SlurmctldPort=$port
+SlurmdPort=$((port + 1))
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
@@ -67,7 +80,7 @@ CONF
   local i
   for i in $(seq 1 60); do
     if sinfo --noheader --nodes=localhost --format=%t 2>/dev/null | grep -qx "idle"; then
-      echo "slurm test: node localhost idle after ${i}x0.5 s ($cpus CPUs)"
+      echo "slurm test: node localhost idle after ${i}x0.5 s ($cpus CPUs, ports $port-$((port + 1)))"
       return 0
     fi
     sleep 0.5

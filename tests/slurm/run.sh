@@ -1,0 +1,178 @@
+#!/usr/bin/env bash
+# The Slurm executor against a real Slurm: a throw-away single-node cluster on localhost
+# (munge, slurmctld, slurmd from Debian; no accounting, so no sacct), then
+#   1. a campaign through `--executor slurm` and through the local pool: the same metrics, run
+#      by run;
+#   2. the smoke DEM campaign cancelled while its tasks run: no job left in squeue;
+#   3. the orchestrator SIGKILLed while jobs are queued and running, then restarted: every run
+#      done exactly once (one attempt each, no second submission of an adopted job).
+# SS_SLURM_FULL=1 adds the spreading smoke campaign to check 1 (a few minutes more).
+# Usage: bash tests/slurm/run.sh BUILD_DIR   (as root: it installs packages, runs slurmd)
+set -euo pipefail
+build="${1:?usage: tests/slurm/run.sh BUILD_DIR}"
+bin="$(cd "$build" && pwd)/spreadsense"
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+[ -x "$bin" ] || { echo "slurm test: no spreadsense binary at $bin" >&2; exit 1; }
+if [ "$(id -u)" != 0 ]; then
+  echo "slurm test: skipped: needs root (it installs Slurm and runs slurmd)" >&2
+  exit 77  # CTest's SKIP_RETURN_CODE
+fi
+t0=$(date +%s.%N)
+# shellcheck source=cluster.sh
+source "$here/cluster.sh"
+slurm_cluster_install
+
+export SLURM_TEST_DIR="$(mktemp -d /tmp/ss-slurm-test-XXXXXX)"
+chmod 755 "$SLURM_TEST_DIR"
+work="$SLURM_TEST_DIR/work"
+mkdir -p "$work"
+orchestrator_pid=""
+cleanup() {
+  [ -n "$orchestrator_pid" ] && kill -9 "$orchestrator_pid" 2>/dev/null || true
+  slurm_cluster_stop
+  if [ "${SS_SLURM_KEEP:-0}" = 1 ]; then
+    echo "slurm test: kept $SLURM_TEST_DIR"
+  else
+    rm -rf "$SLURM_TEST_DIR"
+  fi
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM  # so that the EXIT trap stops the daemons
+slurm_cluster_start
+export SS_SLURM_BIN="$(dirname "$(command -v sbatch)")"
+
+fail() { echo "slurm test: FAILED: $*" >&2; exit 1; }
+jobs_in_queue() { squeue --noheader --array --format=%i | wc -l; }  # one line per task
+since() { python3 -c "import time,sys; print(f'{time.time()-float(sys.argv[1]):.1f}')" "$1"; }
+
+# An instant function campaign: 3 factors x 3 levels OAT, 2 replicates (new generations).
+cat > "$work/fn.json" <<'JSON'
+{"name": "slurm-test-ishigami",
+ "base": {"preset": "function", "overrides": {"noise_std": 0.25}},
+ "factors": [{"param": "x1", "levels": [-3, 0, 3]}, {"param": "x2", "levels": [-3, 0, 3]},
+             {"param": "x3", "levels": [-3, 0, 3]}],
+ "design": {"type": "oat"},
+ "replicates": {"new_generation": 2},
+ "metrics": ["y"],
+ "limits": {"max_runs": 100, "run_timeout_s": 60, "max_attempts": 2}}
+JSON
+
+# Per-run metrics and attempts of a store, as JSON {hash: {"attempts": N, "metrics": {...}}}.
+dump_runs() {
+  python3 - "$1" <<'PY'
+import json, sqlite3, sys
+db = sqlite3.connect(sys.argv[1])
+out = {}
+for h, status, attempts in db.execute("SELECT hash, status, attempts FROM runs"):
+    out[h] = {"status": status, "attempts": attempts, "metrics": {}}
+for h, k, v in db.execute("SELECT run_hash, key, value FROM metrics"):
+    out[h]["metrics"][k] = v
+print(json.dumps(out, sort_keys=True))
+PY
+}
+
+compare_stores() {  # slurm.db local.db
+  python3 - "$(dump_runs "$1")" "$(dump_runs "$2")" <<'PY'
+import json, sys
+a, b = json.loads(sys.argv[1]), json.loads(sys.argv[2])
+assert set(a) == set(b), ("different runs", sorted(set(a) ^ set(b)))
+for h in a:
+    assert a[h]["status"] == b[h]["status"] == "done", (h, a[h]["status"], b[h]["status"])
+    assert a[h]["metrics"] == b[h]["metrics"], (h, a[h]["metrics"], b[h]["metrics"])
+print(f"  {len(a)} runs, identical metrics ({sum(len(r['metrics']) for r in a.values())} values)")
+PY
+}
+
+echo "== 1. the same campaign through Slurm and through the local pool"
+t=$(date +%s.%N)
+"$bin" campaign run "$work/fn.json" --db "$work/slurm.db" --executor slurm \
+  --slurm-dir "$work/shared" --slurm-throttle 2 --slurm-partition debug --json > "$work/s.json"
+ts=$(since "$t")
+"$bin" campaign run "$work/fn.json" --db "$work/local.db" --workers 2 --json > "$work/l.json"
+grep -q '"status":"done"' "$work/s.json" || fail "slurm campaign: $(cat "$work/s.json")"
+compare_stores "$work/slurm.db" "$work/local.db"
+echo "  slurm campaign took $ts s"
+[ "$(jobs_in_queue)" = 0 ] || fail "jobs left in squeue after a finished campaign"
+if [ "${SS_SLURM_FULL:-0}" = 1 ]; then
+  smoke="$here/../../experiments/campaigns/reference-oat-smoke.json"
+  "$bin" campaign run "$smoke" --db "$work/smoke-slurm.db" --executor slurm \
+    --slurm-dir "$work/smoke-shared" --json > "$work/ss.json"
+  "$bin" campaign run "$smoke" --db "$work/smoke-local.db" --workers 2 --json > "$work/sl.json"
+  compare_stores "$work/smoke-slurm.db" "$work/smoke-local.db"
+fi
+
+echo "== 2. cancel the smoke DEM campaign while its tasks run"
+t=$(date +%s.%N)
+"$bin" campaign run "$here/../../experiments/campaigns/reference-oat-smoke.json" \
+  --db "$work/cancel.db" --executor slurm --slurm-dir "$work/cancel-shared" --json \
+  > "$work/cancel.json" 2> "$work/cancel.err" &
+orchestrator_pid=$!
+running=0
+for _ in $(seq 1 120); do
+  running=$(squeue --noheader --states=RUNNING --format=%i | wc -l)
+  [ "$running" -ge 1 ] && break
+  sleep 0.5
+done
+[ "$running" -ge 1 ] || fail "no task started running"
+queued=$(jobs_in_queue)
+sleep 2  # the workers are inside their DEM runs now
+"$bin" campaign cancel --db "$work/cancel.db" 1 > /dev/null
+tc=$(date +%s.%N)
+wait "$orchestrator_pid" || true
+echo "  the orchestrator stopped $(since "$tc") s after the cancel"
+orchestrator_pid=""
+grep -q '"status":"cancelled"' "$work/cancel.json" || fail "not cancelled: $(cat "$work/cancel.json")"
+left=$(jobs_in_queue)
+echo "  ($(since "$t") s) $running running and $queued queued/running tasks before the cancel; $left in squeue after"
+[ "$left" = 0 ] || { squeue; fail "$left jobs left in squeue after the cancel"; }
+# The running workers got SIGTERM: they exited with the worker's "cancelled" code, 4.
+python3 - "$work/cancel-shared" <<'PY' || fail "no worker reported its cancellation"
+import glob, json, sys
+codes = [json.load(open(p))["exit_code"] for p in glob.glob(sys.argv[1] + "/*/attempt-*/status.json")]
+assert 4 in codes, codes
+print(f"  status files: exit codes {sorted(codes)} (4: stopped by SIGTERM)")
+PY
+
+echo "== 3. SIGKILL the orchestrator mid-campaign, restart it"
+t=$(date +%s.%N)
+# One task at a time, so that the campaign is still queued on the cluster when it is killed.
+sed 's/slurm-test-ishigami/slurm-test-restart/' "$work/fn.json" > "$work/restart.json"
+args=(campaign run "$work/restart.json" --db "$work/restart.db" --executor slurm
+      --slurm-dir "$work/restart-shared" --slurm-throttle 1 --json)
+"$bin" "${args[@]}" > "$work/r1.json" 2>&1 &
+orchestrator_pid=$!
+done_runs=0
+for _ in $(seq 1 240); do
+  done_runs=$(python3 -c "
+import sqlite3,sys
+try: print(sqlite3.connect(sys.argv[1]).execute(\"SELECT count(*) FROM runs WHERE status='done'\").fetchone()[0])
+except Exception: print(0)" "$work/restart.db")
+  [ "$done_runs" -ge 3 ] && break
+  sleep 0.25
+done
+kill -9 "$orchestrator_pid"
+wait "$orchestrator_pid" 2>/dev/null || true
+orchestrator_pid=""
+in_queue=$(jobs_in_queue)
+echo "  ($(since "$t") s) killed with $done_runs runs done and $in_queue tasks in squeue"
+[ "$in_queue" -ge 1 ] || fail "nothing was left on the cluster to adopt"
+sleep 2  # the cluster goes on without an orchestrator
+"$bin" "${args[@]}" > "$work/r2.json"
+grep -q '"status":"done"' "$work/r2.json" || fail "restarted campaign: $(cat "$work/r2.json")"
+python3 - "$(dump_runs "$work/restart.db")" "$work/restart-shared" "$work/restart.db" <<'PY' || fail "runs not exactly once"
+import glob, json, sqlite3, sys
+runs = json.loads(sys.argv[1])
+assert all(r["status"] == "done" for r in runs.values()), runs
+attempts = sorted({r["attempts"] for r in runs.values()})
+assert attempts == [1], ("every run launched once", attempts)
+lines = sum(len(open(m).read().splitlines()) for m in glob.glob(sys.argv[2] + "/batches/*/manifest"))
+assert lines == len(runs), ("tasks submitted", lines, "runs", len(runs))
+db = sqlite3.connect(sys.argv[3])
+resumed = [m for (m,) in db.execute("SELECT message FROM events WHERE kind='campaign_resumed'")]
+assert resumed and " 0 adopted" not in resumed[-1], resumed
+print(f"  {len(runs)} runs done, one attempt each, {lines} tasks submitted in all; {resumed[-1]}")
+PY
+[ "$(jobs_in_queue)" = 0 ] || fail "jobs left in squeue"
+echo "  ($(since "$t") s) restarted campaign done"
+
+python3 -c "import time,sys; print(f'slurm test: ok ({time.time()-float(sys.argv[1]):.0f} s)')" "$t0"
