@@ -1,8 +1,9 @@
 #pragma once
 // The scheduler embedded in the service: one background thread that runs the store's unfinished
 // campaigns (queued or running) one after another, oldest first, each with the executor the
-// settings name (local worker processes, or Slurm job arrays), and sleeps until the API submits another. A campaign left running by a
-// service that died is resumed: its interrupted runs are queued again, finished runs kept.
+// settings name (local worker processes, or Slurm job arrays), and sleeps until the API submits
+// another. A campaign left running by a service that died is resumed: its interrupted runs are
+// queued again, finished runs kept.
 //
 // The thread lives as long as the runner: local workers get SIGTERM when the thread that forked
 // them exits (PR_SET_PDEATHSIG is per thread), so it must not be a short-lived one.
@@ -19,9 +20,9 @@ namespace ss::api {
 
 struct RunnerOptions {
   std::string db_path;
-  std::string worker_binary;  // the spreadsense binary
+  std::string worker_binary;            // the spreadsense binary
   campaign::ExecutorSettings executor;  // local (workers; 0: the cores) or Slurm
-  double idle_check_s = 2.0;  // how often an idle runner looks in the store anyway
+  double idle_check_s = 2.0;            // how often an idle runner looks in the store anyway
 };
 
 class CampaignRunner {

@@ -231,10 +231,10 @@ int cmd_serve(const std::vector<std::string>& args) {
     api::RunnerControl control{[&runner] { runner.wake(); },
                                [&runner] { return runner.active_campaign(); }};
     const bool slurm = o.executor.kind == campaign::ExecutorSettings::Kind::slurm;
-    const int workers = static_cast<int>(
-        slurm               ? o.executor.slurm.max_jobs
-        : o.executor.workers ? o.executor.workers
-                             : std::max(1u, std::thread::hardware_concurrency()));
+    const int workers =
+        static_cast<int>(slurm                ? o.executor.slurm.max_jobs
+                         : o.executor.workers ? o.executor.workers
+                                              : std::max(1u, std::thread::hardware_concurrency()));
     api::Api api({o.static_dir, o.token, workers, SS_VERSION}, store, control);
     api::Server server({o.bind, o.port, 1 << 20}, api);
     std::string error;

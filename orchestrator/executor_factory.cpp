@@ -29,10 +29,9 @@ const char* executor_usage() {
 bool parse_executor_flag(const std::vector<std::string>& args, std::size_t& i,
                          ExecutorSettings& s) {
   const std::string& flag = args[i];
-  static const char* kFlags[] = {"--executor",       "--workers",        "--slurm-dir",
-                                 "--slurm-partition", "--slurm-time",     "--slurm-cpus",
-                                 "--slurm-throttle",  "--slurm-max-jobs", "--slurm-option",
-                                 "--slurm-bin"};
+  static const char* kFlags[] = {
+      "--executor",   "--workers",        "--slurm-dir",      "--slurm-partition", "--slurm-time",
+      "--slurm-cpus", "--slurm-throttle", "--slurm-max-jobs", "--slurm-option",    "--slurm-bin"};
   bool known = false;
   for (const char* f : kFlags) known = known || flag == f;
   if (!known) return false;

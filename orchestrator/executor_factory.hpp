@@ -24,8 +24,7 @@ const char* executor_usage();
 
 // If args[i] is an executor flag, reads it (and its value, advancing i) into `s` and returns
 // true. Throws InputError naming the flag and what it accepts.
-bool parse_executor_flag(const std::vector<std::string>& args, std::size_t& i,
-                         ExecutorSettings& s);
+bool parse_executor_flag(const std::vector<std::string>& args, std::size_t& i, ExecutorSettings& s);
 
 // After all flags: refuses contradictions (Slurm flags without --executor slurm, --workers with
 // it), fills the defaults that depend on the database (the shared directory: DB.work, made

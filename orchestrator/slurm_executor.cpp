@@ -190,8 +190,9 @@ bool says_invalid_job(const ToolResult& r) {
   std::string text = r.err + r.out;
   std::transform(text.begin(), text.end(), text.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  static const std::regex not_found(R"(job [0-9_\[\]]+ not found)");
   return text.find("invalid job id") != std::string::npos ||
-         text.find("not found") != std::string::npos;
+         std::regex_search(text, not_found);
 }
 
 // Key=Value pairs of `scontrol -o show job` (one line per record).
@@ -209,10 +210,10 @@ std::map<std::string, std::string> scontrol_fields(const std::string& line) {
 const std::set<std::string>& reserved_sbatch_keys() {
   // Set by the executor itself, or would turn the submission into something it does not track.
   static const std::set<std::string> keys = {
-      "array",         "parsable", "wrap",          "output", "error",  "input",
-      "job-name",      "chdir",    "partition",     "time",   "ntasks", "cpus-per-task",
+      "array",           "parsable",   "wrap",      "output", "error",  "input",
+      "job-name",        "chdir",      "partition", "time",   "ntasks", "cpus-per-task",
       "ntasks-per-node", "dependency", "test-only", "wait",   "hold",   "export-file",
-      "batch",         "help",     "usage",         "version"};
+      "batch",           "help",       "usage",     "version"};
   return keys;
 }
 
@@ -243,8 +244,8 @@ void validate(const SlurmExecutorOptions& o) {
                      "DAYS-HOURS, DAYS-HOURS:MINUTES or DAYS-HOURS:MINUTES:SECONDS, got \"" +
                          o.time_limit + "\"");
   if (o.cpus_per_run < 1 || o.cpus_per_run > 256)
-    throw InputError("--slurm-cpus", "must be an integer in [1, 256], got " +
-                                         std::to_string(o.cpus_per_run));
+    throw InputError("--slurm-cpus",
+                     "must be an integer in [1, 256], got " + std::to_string(o.cpus_per_run));
   if (o.array_throttle < 0 || o.array_throttle > 100000)
     throw InputError("--slurm-throttle", "must be an integer in [0, 100000] (0: no limit), got " +
                                              std::to_string(o.array_throttle));
@@ -253,7 +254,8 @@ void validate(const SlurmExecutorOptions& o) {
                      "must be an integer in [1, 100000], got " + std::to_string(o.max_jobs));
   if (o.extra_sbatch.size() > 32)
     throw InputError("--slurm-option", "at most 32 extra sbatch options");
-  static const std::regex option(R"(--([a-z][a-z0-9-]{0,39})=([A-Za-z0-9_.,:=@/+&|*!\[\]-]{1,200}))");
+  static const std::regex option(
+      R"(--([a-z][a-z0-9-]{0,39})=([A-Za-z0-9_.,:=@/+&|*!\[\]-]{1,200}))");
   for (const auto& token : o.extra_sbatch) {
     std::smatch m;
     if (!std::regex_match(token, m, option))
@@ -460,21 +462,20 @@ std::string slurm_tool_path(const std::string& bin_dir, const std::string& name)
   return "/usr/bin/" + name;
 }
 
-std::vector<std::string> SlurmExecutor::sbatch_args(const std::string& batch_dir,
-                                                    std::size_t count, double timeout_s) const {
+std::vector<std::string> SlurmExecutor::sbatch_args(const std::string& batch_dir, std::size_t count,
+                                                    double timeout_s) const {
   std::string array = "--array=0-" + std::to_string(count - 1);
   if (options_.array_throttle > 0) array += "%" + std::to_string(options_.array_throttle);
-  std::vector<std::string> args = {tool("sbatch"),
-                                   "--parsable",
-                                   array,
-                                   "--job-name=spreadsense",
-                                   "--ntasks=1",
-                                   "--cpus-per-task=" + std::to_string(options_.cpus_per_run),
-                                   "--time=" + (options_.time_limit.empty()
-                                                    ? minutes_for(timeout_s)
-                                                    : options_.time_limit),
-                                   "--chdir=" + batch_dir,
-                                   "--output=" + batch_dir + "/task-%a.out"};
+  std::vector<std::string> args = {
+      tool("sbatch"),
+      "--parsable",
+      array,
+      "--job-name=spreadsense",
+      "--ntasks=1",
+      "--cpus-per-task=" + std::to_string(options_.cpus_per_run),
+      "--time=" + (options_.time_limit.empty() ? minutes_for(timeout_s) : options_.time_limit),
+      "--chdir=" + batch_dir,
+      "--output=" + batch_dir + "/task-%a.out"};
   if (!options_.partition.empty()) args.push_back("--partition=" + options_.partition);
   for (const auto& o : options_.extra_sbatch) args.push_back(o);
   args.insert(args.end(), {batch_dir + "/task.sh", batch_dir, options_.worker_binary,
@@ -531,8 +532,8 @@ void SlurmExecutor::flush_submissions() {
   }
   std::string array_job;
   if (error.empty()) {
-    const auto r = run_tool(sbatch_args(batch_dir, batch.size(), timeout_s),
-                            options_.tool_timeout_s);
+    const auto r =
+        run_tool(sbatch_args(batch_dir, batch.size(), timeout_s), options_.tool_timeout_s);
     // --parsable prints "JOBID" or "JOBID;CLUSTER".
     const std::string id = r.out.substr(0, r.out.find_first_of(";\r\n"));
     if (r.rc == 0 && is_digits(id)) {
@@ -616,9 +617,9 @@ void SlurmExecutor::refresh(std::vector<FinishedJob>& finished) {
   // 1. squeue: every task still queued or running, one line each (--array).
   std::string list;
   for (const auto& a : arrays) list += (list.empty() ? "" : ",") + a;
-  const auto q = run_tool({tool("squeue"), "--noheader", "--array", "--jobs=" + list,
-                           "--format=%F|%K|%T"},
-                          options_.tool_timeout_s);
+  const auto q =
+      run_tool({tool("squeue"), "--noheader", "--array", "--jobs=" + list, "--format=%F|%K|%T"},
+               options_.tool_timeout_s);
   if (q.rc != 0 && !says_invalid_job(q)) return;  // Slurm unreachable: conclude nothing
   std::map<std::string, SlurmState> queued;       // "ARRAY_TASK"
   std::istringstream lines(q.rc == 0 ? q.out : "");
@@ -646,8 +647,8 @@ void SlurmExecutor::refresh(std::vector<FinishedJob>& finished) {
       end->state = in_queue->second;
     } else {
       // 2. scontrol: a task that left the queue is remembered for MinJobAge (300 s default).
-      const auto s = run_tool({tool("scontrol"), "--oneliner", "show", "job", id},
-                              options_.tool_timeout_s);
+      const auto s =
+          run_tool({tool("scontrol"), "--oneliner", "show", "job", id}, options_.tool_timeout_s);
       std::optional<std::map<std::string, std::string>> fields;
       if (s.rc == 0) {
         std::istringstream records(s.out);
@@ -749,7 +750,8 @@ std::vector<FinishedJob> SlurmExecutor::poll(double wait_s) {
     const double left = until - now_s();
     if (left <= 0) break;
     const double next = last_refresh_ + options_.poll_interval_s - now_s();
-    std::this_thread::sleep_for(std::chrono::duration<double>(std::min(left, std::max(next, 0.01))));
+    std::this_thread::sleep_for(
+        std::chrono::duration<double>(std::min(left, std::max(next, 0.01))));
   }
   return finished;
 }
@@ -787,8 +789,8 @@ bool SlurmExecutor::adopt(const Job& job, const JobHandle& handle) {
   const auto record = read_json_object(out_dir + "/slurm.json");
   // No record: the previous orchestrator died before sbatch accepted the job.
   if (!record || !(*record)["handle"].is_number_integer() ||
-      (*record)["handle"].get<std::int64_t>() != handle.id || !(*record)["array_job_id"].is_string() ||
-      !(*record)["array_task_id"].is_number_unsigned())
+      (*record)["handle"].get<std::int64_t>() != handle.id ||
+      !(*record)["array_job_id"].is_string() || !(*record)["array_task_id"].is_number_unsigned())
     return false;
   const std::string array_job = (*record)["array_job_id"].get<std::string>();
   if (!is_digits(array_job)) return false;

@@ -34,7 +34,7 @@ struct SlurmExecutorOptions {
   std::vector<std::string> extra_sbatch;  // --key=value tokens, e.g. --account=proj --mem=4G
   std::size_t max_jobs = 100;             // runs in flight on the cluster (queued or running)
   double poll_interval_s = 2;             // the least time between two looks at squeue
-  double lost_after_s = 60;  // a task Slurm no longer knows, with no status file, is lost then
+  double lost_after_s = 60;    // a task Slurm no longer knows, with no status file, is lost then
   double tool_timeout_s = 60;  // an sbatch/squeue/scontrol/scancel that hangs is killed then
 };
 
@@ -51,9 +51,21 @@ const std::string& slurm_task_script();
 
 // Slurm job states, as squeue %T and scontrol JobState print them.
 enum class SlurmState {
-  pending, running, completing, suspended,  // not over yet
-  completed, failed, timeout, node_fail, out_of_memory, preempted, cancelled, boot_fail,
-  deadline, special_exit, revoked,
+  pending,
+  running,
+  completing,
+  suspended,  // not over yet
+  completed,
+  failed,
+  timeout,
+  node_fail,
+  out_of_memory,
+  preempted,
+  cancelled,
+  boot_fail,
+  deadline,
+  special_exit,
+  revoked,
   unknown
 };
 SlurmState parse_slurm_state(const std::string& text);  // "CANCELLED by 0" reads as cancelled
@@ -103,7 +115,7 @@ class SlurmExecutor : public Executor {
     std::size_t index = 0;  // its array task id
     double submitted = 0;
     bool cancel_requested = false, cancel_sent = false;
-    double missing_since = -1;  // when Slurm first no longer knew it
+    double missing_since = -1;                // when Slurm first no longer knew it
     std::optional<std::string> submit_error;  // sbatch refused its array
   };
   std::string tool(const std::string& name) const;

@@ -32,9 +32,7 @@ std::string read_file(const std::string& path) {
   return ss.str();
 }
 
-void write_file(const std::string& path, const std::string& text) {
-  std::ofstream(path) << text;
-}
+void write_file(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
 
 int count_lines(const std::string& text) {
   int n = 0;
@@ -70,6 +68,7 @@ echo "$n;fakecluster"
 constexpr const char* kFakeSqueue = R"SH(#!/bin/bash
 d="$(cd "$(dirname "$0")" && pwd)"
 printf '%s ' "$@" >> "$d/squeue.calls"; echo >> "$d/squeue.calls"
+if [ -f "$d/down" ]; then echo "slurm_load_jobs error: Unable to contact slurm controller (connect failure)" >&2; exit 1; fi
 if [ ! -s "$d/squeue.out" ]; then echo "slurm_load_jobs error: Invalid job id specified" >&2; exit 1; fi
 cat "$d/squeue.out"
 )SH";
@@ -78,6 +77,7 @@ d="$(cd "$(dirname "$0")" && pwd)"
 id="${@: -1}"
 [[ "$id" =~ ^[0-9_]+$ ]] || exit 3
 if [ -f "$d/scontrol.$id" ]; then cat "$d/scontrol.$id"; exit 0; fi
+if [ -f "$d/down" ]; then echo "slurm_load_jobs error: Unable to contact slurm controller (connect failure)" >&2; exit 1; fi
 if [ -f "$d/scontrol.not_found" ]; then echo "Job $id not found" >&2; exit 1; fi
 echo "slurm_load_jobs error: Invalid job id specified" >&2; exit 1
 )SH";
@@ -94,8 +94,10 @@ struct FakeSlurm {
     bin = root + "/bin";
     shared = root + "/shared";
     std::filesystem::create_directories(bin);
-    for (const auto& [name, text] : {std::pair{"sbatch", kFakeSbatch}, {"squeue", kFakeSqueue},
-                                     {"scontrol", kFakeScontrol}, {"scancel", kFakeScancel}}) {
+    for (const auto& [name, text] : {std::pair{"sbatch", kFakeSbatch},
+                                     {"squeue", kFakeSqueue},
+                                     {"scontrol", kFakeScontrol},
+                                     {"scancel", kFakeScancel}}) {
       write_file(bin + "/" + name, text);
       std::filesystem::permissions(bin + "/" + name, std::filesystem::perms::owner_all);
     }
@@ -114,8 +116,7 @@ struct FakeSlurm {
   int sbatch_calls() const {
     int n = 0;
     for (const auto& e : std::filesystem::directory_iterator(bin))
-      n += e.path().filename().string().rfind("sbatch.", 0) == 0 &&
-           e.path().extension() == ".args";
+      n += e.path().filename().string().rfind("sbatch.", 0) == 0 && e.path().extension() == ".args";
     return n;
   }
   std::vector<std::string> sbatch_args(int id) const {
@@ -128,8 +129,8 @@ struct FakeSlurm {
   void set_scontrol(const std::string& id, const std::string& state, const std::string& exit) {
     write_file(bin + "/scontrol." + id, "JobId=9 ArrayJobId=" + id.substr(0, id.find('_')) +
                                             " ArrayTaskId=" + id.substr(id.find('_') + 1) +
-                                            " JobState=" + state + " Reason=None ExitCode=" +
-                                            exit + "\n");
+                                            " JobState=" + state + " Reason=None ExitCode=" + exit +
+                                            "\n");
   }
   void set_mode(const std::string& mode) const { write_file(bin + "/mode", mode); }
 };
@@ -225,18 +226,16 @@ INSTANTIATE_TEST_SUITE_P(
         StateCase{"FAILED", "3:0", 3, true, false, E::exited, 3, false, false, ""},
         StateCase{"FAILED", "2:0", std::nullopt, false, false, E::exited, 2, false, false, ""},
         StateCase{"FAILED", "0:9", std::nullopt, false, false, E::signalled, 0, false, false, ""},
-        StateCase{"TIMEOUT", "0:15", std::nullopt, false, false, E::signalled, 0, true, false,
-                  ""},
-        StateCase{"DEADLINE", "0:0", std::nullopt, false, false, E::signalled, 0, true, false,
-                  ""},
+        StateCase{"TIMEOUT", "0:15", std::nullopt, false, false, E::signalled, 0, true, false, ""},
+        StateCase{"DEADLINE", "0:0", std::nullopt, false, false, E::signalled, 0, true, false, ""},
         StateCase{"NODE_FAIL", "0:0", std::nullopt, false, false, E::lost, 0, false, false,
                   "NODE_FAIL"},
         StateCase{"PREEMPTED", "0:15", std::nullopt, false, false, E::lost, 0, false, false,
                   "PREEMPTED"},
         StateCase{"BOOT_FAIL", "0:0", std::nullopt, false, false, E::lost, 0, false, false,
                   "BOOT_FAIL"},
-        StateCase{"OUT_OF_MEMORY", "0:125", std::nullopt, false, false, E::lost, 0, false,
-                  false, "OUT_OF_MEMORY"},
+        StateCase{"OUT_OF_MEMORY", "0:125", std::nullopt, false, false, E::lost, 0, false, false,
+                  "OUT_OF_MEMORY"},
         StateCase{"CANCELLED", "0:15", 4, false, true, E::signalled, 0, false, true, ""},
         // scontrol prints "CANCELLED by UID" in some versions' JobState.
         StateCase{"CANCELLED+", "0:15", std::nullopt, false, true, E::signalled, 0, false, true,
@@ -295,6 +294,23 @@ TEST(SlurmExecutor, TaskUnknownToSlurmWithoutStatusFileIsLostAfterTheGrace) {
   EXPECT_NE(f[0].error.find("no longer knows"), std::string::npos) << f[0].error;
 }
 
+// A controller that does not answer is no news: nothing is concluded, however long it lasts.
+TEST(SlurmExecutor, UnreachableControllerConcludesNothing) {
+  FakeSlurm fake;
+  SlurmExecutor ex(fake.options());  // lost_after_s = 0: any conclusion would come at once
+  ex.submit(job_for(hash_of(4)));
+  ex.poll(0);
+  write_file(fake.bin + "/down", "");
+  fake.set_squeue("");
+  std::filesystem::remove(fake.bin + "/scontrol.100_0");
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE(ex.poll(0.02).empty());
+  EXPECT_EQ(ex.running(), 1u);
+  std::filesystem::remove(fake.bin + "/down");  // back, and the task is gone without a trace
+  const auto f = poll_some(ex);
+  ASSERT_EQ(f.size(), 1u);
+  EXPECT_EQ(f[0].end, FinishedJob::End::lost);
+}
+
 TEST(SlurmExecutor, SubmitsBufferedJobsAsOneArrayWithTheSettings) {
   FakeSlurm fake;
   auto o = fake.options();
@@ -330,7 +346,8 @@ TEST(SlurmExecutor, SubmitsBufferedJobsAsOneArrayWithTheSettings) {
             hash_of(0) + " 1\n" + hash_of(1) + " 2\n" + hash_of(2) + " 3\n");
   // The script is the constant text whatever the settings: no value was spliced into it.
   EXPECT_EQ(read_file(batch + "/task.sh"), slurm_task_script());
-  const auto record = json::parse(read_file(fake.shared + "/" + hash_of(1) + "/attempt-2/slurm.json"));
+  const auto record =
+      json::parse(read_file(fake.shared + "/" + hash_of(1) + "/attempt-2/slurm.json"));
   EXPECT_EQ(record["array_job_id"], "100");
   EXPECT_EQ(record["array_task_id"], 1);
 }
@@ -403,8 +420,8 @@ TEST(SlurmExecutor, AdoptsAStillQueuedJobWithoutResubmitting) {
   }  // the orchestrator dies; the job stays queued on the cluster
   ASSERT_EQ(fake.sbatch_calls(), 1);
   SlurmExecutor second(fake.options());
-  EXPECT_FALSE(second.adopt(job, JobHandle{h.id + 1}));        // not this submission's ticket
-  EXPECT_FALSE(second.adopt(job_for(hash_of(9), 1), h));       // another attempt's directory
+  EXPECT_FALSE(second.adopt(job, JobHandle{h.id + 1}));   // not this submission's ticket
+  EXPECT_FALSE(second.adopt(job_for(hash_of(9), 1), h));  // another attempt's directory
   EXPECT_TRUE(second.adopt(job, h));
   EXPECT_EQ(second.running(), 1u);
   EXPECT_TRUE(second.poll(0.02).empty());  // still PENDING
@@ -457,8 +474,8 @@ TEST(SlurmExecutor, RefusesBadPartitionsOptionsAndPaths) {
   FakeSlurm fake;
   const auto base = fake.options();
   EXPECT_NO_THROW(validate(base));
-  for (const char* bad : {"a b", "debug;rm -rf /", "$(id)", "`id`", "p\n#SBATCH --x", "a'b",
-                          "a,", ",a"}) {
+  for (const char* bad :
+       {"a b", "debug;rm -rf /", "$(id)", "`id`", "p\n#SBATCH --x", "a'b", "a,", ",a"}) {
     auto o = base;
     o.partition = bad;
     expect_refused(o, "--slurm-partition", "letters, digits");
@@ -529,11 +546,11 @@ void expect_flag_refused(const std::vector<std::string>& args, const std::string
 
 TEST(ExecutorFlags, ParseAndRefuse) {
   FakeSlurm fake;
-  const auto s = parse_flags({"--executor", "slurm", "--slurm-bin", fake.bin, "--slurm-partition",
-                              "debug", "--slurm-cpus", "8", "--slurm-throttle", "3",
-                              "--slurm-option", "--mem=2G", "--slurm-option", "--qos=low",
-                              "--slurm-time", "1:00:00", "--slurm-max-jobs", "7"},
-                             fake.root + "/c.db");
+  const auto s = parse_flags(
+      {"--executor", "slurm", "--slurm-bin", fake.bin, "--slurm-partition", "debug", "--slurm-cpus",
+       "8", "--slurm-throttle", "3", "--slurm-option", "--mem=2G", "--slurm-option", "--qos=low",
+       "--slurm-time", "1:00:00", "--slurm-max-jobs", "7"},
+      fake.root + "/c.db");
   EXPECT_EQ(s.kind, ExecutorSettings::Kind::slurm);
   EXPECT_EQ(s.slurm.partition, "debug");
   EXPECT_EQ(s.slurm.cpus_per_run, 8);
@@ -552,12 +569,11 @@ TEST(ExecutorFlags, ParseAndRefuse) {
                       "--workers", "--slurm-max-jobs");
   expect_flag_refused({"--executor", "slurm", "--slurm-bin", fake.bin, "--slurm-cpus", "0"},
                       "--slurm-cpus", "[1, 256]");
-  expect_flag_refused({"--executor", "slurm", "--slurm-bin", fake.bin, "--slurm-partition",
-                       "a;b"},
+  expect_flag_refused({"--executor", "slurm", "--slurm-bin", fake.bin, "--slurm-partition", "a;b"},
                       "--slurm-partition", "letters");
-  expect_flag_refused({"--executor", "slurm", "--slurm-bin", fake.bin, "--slurm-option",
-                       "--wrap=id"},
-                      "--slurm-option", "set by spreadsense");
+  expect_flag_refused(
+      {"--executor", "slurm", "--slurm-bin", fake.bin, "--slurm-option", "--wrap=id"},
+      "--slurm-option", "set by spreadsense");
 }
 
 json function_campaign(const std::string& name) {
@@ -598,10 +614,10 @@ TEST(SlurmExecutor, TaskScriptRunsTheWorkerAndMatchesTheLocalPool) {
   fake.set_mode("run");
   const auto plan = load_campaign(function_campaign("fn-slurm-vs-local"));
   db::Store slurm_store(fake.root + "/slurm.db"), local_store(fake.root + "/local.db");
-  const auto a = slurm_store.create_campaign(plan.spec.name, plan.spec.source.dump(),
-                                             plan.point_runs());
-  const auto b = local_store.create_campaign(plan.spec.name, plan.spec.source.dump(),
-                                             plan.point_runs());
+  const auto a =
+      slurm_store.create_campaign(plan.spec.name, plan.spec.source.dump(), plan.point_runs());
+  const auto b =
+      local_store.create_campaign(plan.spec.name, plan.spec.source.dump(), plan.point_runs());
   SlurmExecutor slurm(fake.options());
   EXPECT_EQ(run_with(slurm_store, a, slurm), db::CampaignStatus::done);
   LocalExecutor local({SS_BINARY, fake.root + "/local.work", 2, 1, 2.0});
@@ -611,7 +627,8 @@ TEST(SlurmExecutor, TaskScriptRunsTheWorkerAndMatchesTheLocalPool) {
   EXPECT_EQ(ms, ml);
   EXPECT_EQ(fake.sbatch_calls(), 1);  // one array for the whole (small) campaign
   for (const auto& r : plan.runs) {
-    const auto status = json::parse(read_file(fake.shared + "/" + r.hash + "/attempt-1/status.json"));
+    const auto status =
+        json::parse(read_file(fake.shared + "/" + r.hash + "/attempt-1/status.json"));
     EXPECT_EQ(status["exit_code"], 0);
     EXPECT_GE(status["ended_s"].get<double>(), status["started_s"].get<double>());
   }
