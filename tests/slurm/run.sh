@@ -5,7 +5,10 @@
 #      by run;
 #   2. the smoke DEM campaign cancelled while its tasks run: no job left in squeue;
 #   3. the orchestrator SIGKILLed while jobs are queued and running, then restarted: every run
-#      done exactly once (one attempt each, no second submission of an adopted job).
+#      done exactly once (one attempt each, no second submission of an adopted job);
+#   4. `serve --executor slurm`: a campaign submitted over the API, the service stopped with
+#      SIGTERM while tasks are queued (they stay), started again: done, each run once, the same
+#      metrics as the local pool's.
 # SS_SLURM_FULL=1 adds the spreading smoke campaign to check 1 (a few minutes more).
 # Usage: bash tests/slurm/run.sh BUILD_DIR   (as root: it installs packages, runs slurmd)
 set -euo pipefail
@@ -27,7 +30,9 @@ chmod 755 "$SLURM_TEST_DIR"
 work="$SLURM_TEST_DIR/work"
 mkdir -p "$work"
 orchestrator_pid=""
+serve_pid=""
 cleanup() {
+  [ -n "$serve_pid" ] && kill -9 "$serve_pid" 2>/dev/null || true
   [ -n "$orchestrator_pid" ] && kill -9 "$orchestrator_pid" 2>/dev/null || true
   slurm_cluster_stop
   if [ "${SS_SLURM_KEEP:-0}" = 1 ]; then
@@ -68,6 +73,23 @@ for h, status, attempts in db.execute("SELECT hash, status, attempts FROM runs")
 for h, k, v in db.execute("SELECT run_hash, key, value FROM metrics"):
     out[h]["metrics"][k] = v
 print(json.dumps(out, sort_keys=True))
+PY
+}
+
+# Every run done, launched once, and submitted to Slurm once (the manifests' lines).
+check_exactly_once() {  # store shared_dir
+  python3 - "$(dump_runs "$1")" "$2" "$1" <<'PY' || fail "runs not exactly once"
+import glob, json, sqlite3, sys
+runs = json.loads(sys.argv[1])
+assert all(r["status"] == "done" for r in runs.values()), runs
+attempts = sorted({r["attempts"] for r in runs.values()})
+assert attempts == [1], ("every run launched once", attempts)
+lines = sum(len(open(m).read().splitlines()) for m in glob.glob(sys.argv[2] + "/batches/*/manifest"))
+assert lines == len(runs), ("tasks submitted", lines, "runs", len(runs))
+db = sqlite3.connect(sys.argv[3])
+resumed = [m for (m,) in db.execute("SELECT message FROM events WHERE kind='campaign_resumed'")]
+assert resumed and " 0 adopted" not in resumed[-1], resumed
+print(f"  {len(runs)} runs done, one attempt each, {lines} tasks submitted in all; {resumed[-1]}")
 PY
 }
 
@@ -159,20 +181,54 @@ echo "  ($(since "$t") s) killed with $done_runs runs done and $in_queue tasks i
 sleep 2  # the cluster goes on without an orchestrator
 "$bin" "${args[@]}" > "$work/r2.json"
 grep -q '"status":"done"' "$work/r2.json" || fail "restarted campaign: $(cat "$work/r2.json")"
-python3 - "$(dump_runs "$work/restart.db")" "$work/restart-shared" "$work/restart.db" <<'PY' || fail "runs not exactly once"
-import glob, json, sqlite3, sys
-runs = json.loads(sys.argv[1])
-assert all(r["status"] == "done" for r in runs.values()), runs
-attempts = sorted({r["attempts"] for r in runs.values()})
-assert attempts == [1], ("every run launched once", attempts)
-lines = sum(len(open(m).read().splitlines()) for m in glob.glob(sys.argv[2] + "/batches/*/manifest"))
-assert lines == len(runs), ("tasks submitted", lines, "runs", len(runs))
-db = sqlite3.connect(sys.argv[3])
-resumed = [m for (m,) in db.execute("SELECT message FROM events WHERE kind='campaign_resumed'")]
-assert resumed and " 0 adopted" not in resumed[-1], resumed
-print(f"  {len(runs)} runs done, one attempt each, {lines} tasks submitted in all; {resumed[-1]}")
-PY
+check_exactly_once "$work/restart.db" "$work/restart-shared"
 [ "$(jobs_in_queue)" = 0 ] || fail "jobs left in squeue"
 echo "  ($(since "$t") s) restarted campaign done"
+
+echo "== 4. serve --executor slurm: SIGTERM with tasks queued, start again"
+t=$(date +%s.%N)
+serve_args=(serve --db "$work/serve.db" --port 0 --executor slurm --slurm-dir "$work/serve-shared"
+            --slurm-throttle 1)
+start_serve() {
+  "$bin" "${serve_args[@]}" > "$work/serve.out" 2>> "$work/serve.err" &
+  serve_pid=$!
+  for _ in $(seq 1 100); do
+    url=$(sed -n 's|^spreadsense serve: dashboard at \(http://[^/]*\)/$|\1|p' "$work/serve.out")
+    [ -n "$url" ] && return 0
+    sleep 0.1
+  done
+  fail "serve did not start: $(cat "$work/serve.err")"
+}
+start_serve
+code=$(curl -s -o "$work/post.json" -w '%{http_code}' -X POST "$url/api/campaigns" \
+       -H 'Content-Type: application/json' --data-binary @"$work/fn.json")
+[ "$code" = 201 ] || fail "POST /api/campaigns: $code $(cat "$work/post.json")"
+id=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["id"])' "$work/post.json")
+campaign_field() {
+  curl -s "$url/api/campaigns/$id" | python3 -c "import json,sys; print(json.load(sys.stdin)['$1'])"
+}
+for _ in $(seq 1 240); do
+  [ "$(campaign_field done)" -ge 2 ] && break
+  sleep 0.25
+done
+kill -TERM "$serve_pid"
+wait "$serve_pid" || fail "serve did not stop cleanly on SIGTERM"
+serve_pid=""
+in_queue=$(jobs_in_queue)
+echo "  ($(since "$t") s) stopped with tasks in squeue: $in_queue"
+[ "$in_queue" -ge 1 ] || fail "nothing was left on the cluster to adopt"
+start_serve
+for _ in $(seq 1 240); do
+  [ "$(campaign_field status)" = done ] && break
+  sleep 0.25
+done
+[ "$(campaign_field status)" = done ] || fail "campaign not done after the restart"
+kill -TERM "$serve_pid"
+wait "$serve_pid" || true
+serve_pid=""
+check_exactly_once "$work/serve.db" "$work/serve-shared"
+compare_stores "$work/serve.db" "$work/local.db"
+[ "$(jobs_in_queue)" = 0 ] || fail "jobs left in squeue"
+echo "  ($(since "$t") s) done"
 
 python3 -c "import time,sys; print(f'slurm test: ok ({time.time()-float(sys.argv[1]):.0f} s)')" "$t0"
