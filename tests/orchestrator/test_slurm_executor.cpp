@@ -508,6 +508,12 @@ TEST(SlurmExecutor, RefusesBadPartitionsOptionsAndPaths) {
     o.time_limit = bad;
     expect_refused(o, "--slurm-time", "Slurm time limit");
   }
+  {
+    auto bad = base;
+    bad.partition = "x;id";
+    EXPECT_THROW(SlurmExecutor{bad}, InputError);  // the executor validates what it is given
+    EXPECT_FALSE(std::filesystem::exists(fake.shared));
+  }
   auto o = base;
   o.shared_dir = "relative/dir";
   expect_refused(o, "--slurm-dir", "absolute");

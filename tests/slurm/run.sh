@@ -99,9 +99,13 @@ import json, sys
 a, b = json.loads(sys.argv[1]), json.loads(sys.argv[2])
 assert set(a) == set(b), ("different runs", sorted(set(a) ^ set(b)))
 for h in a:
-    assert a[h]["status"] == b[h]["status"] == "done", (h, a[h]["status"], b[h]["status"])
+    # A DEM run may end unstable (exit 3, recorded with its metrics): the same on both sides.
+    assert a[h]["status"] == b[h]["status"] and a[h]["status"] in ("done", "unstable"), \
+        (h, a[h]["status"], b[h]["status"])
     assert a[h]["metrics"] == b[h]["metrics"], (h, a[h]["metrics"], b[h]["metrics"])
-print(f"  {len(a)} runs, identical metrics ({sum(len(r['metrics']) for r in a.values())} values)")
+unstable = sum(r["status"] == "unstable" for r in a.values())
+print(f"  {len(a)} runs ({unstable} unstable on both), identical metrics "
+      f"({sum(len(r['metrics']) for r in a.values())} values)")
 PY
 }
 
