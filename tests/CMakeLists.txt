@@ -47,4 +47,9 @@ if(NOT SS_ENGINE_ONLY)
                      --build ${PROJECT_BINARY_DIR})
     set_tests_properties(accuracy_study_small PROPERTIES TIMEOUT 1200)
   endif()
+
+  # The Slurm executor against a real single-node Slurm on localhost (munge, slurmctld, slurmd
+  # from Debian; scripts/setup.sh installs them): about a minute. Needs root; skipped otherwise.
+  add_test(NAME slurm_cluster COMMAND bash ${PROJECT_SOURCE_DIR}/tests/slurm/run.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(slurm_cluster PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
 endif()
