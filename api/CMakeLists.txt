@@ -8,7 +8,7 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(Threads REQUIRED)
 
 add_library(ss_api STATIC
-  api.cpp campaign_runner.cpp cli_serve.cpp openapi.cpp server.cpp static_files.cpp)
+  api.cpp calibration_runner.cpp campaign_runner.cpp cli_serve.cpp openapi.cpp server.cpp static_files.cpp)
 target_include_directories(ss_api PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ss_api PUBLIC ss_orchestrator ss_db ss_engine
                       PRIVATE PkgConfig::HTTPLIB Threads::Threads)

@@ -12,6 +12,8 @@
 #include "api/openapi.hpp"
 #include "api/static_files.hpp"
 #include "engine/scene.hpp"
+#include "orchestrator/calibrate.hpp"
+#include "orchestrator/calibration_spec.hpp"
 #include "orchestrator/campaign_plan.hpp"
 #include "orchestrator/report.hpp"
 #include "orchestrator/scheduler.hpp"
@@ -113,13 +115,13 @@ void no_query(const Request& req, const std::set<std::string>& allowed = {}) {
   }
 }
 
-std::int64_t parse_campaign_id(const std::string& text) {
+std::int64_t parse_campaign_id(const std::string& text, const std::string& what = "campaign") {
   const bool digits =
       !text.empty() && text.size() <= 18 &&
       std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
   if (!digits || text[0] == '0')
-    fail(400, "invalid_id",
-         "campaign id must be a positive integer, got " + quote_for_message(text), "id");
+    fail(400, "invalid_id", what + " id must be a positive integer, got " + quote_for_message(text),
+         "id");
   return std::stoll(text);
 }
 
@@ -271,7 +273,11 @@ std::vector<std::pair<std::string, std::string>> Api::routes() {
           {"GET", "/api/campaigns/{id}/runs"},
           {"GET", "/api/campaigns/{id}/sensitivity"},
           {"GET", "/api/campaigns/{id}/results.csv"},
-          {"GET", "/api/runs/{hash}"}};
+          {"GET", "/api/runs/{hash}"},
+          {"GET", "/api/calibrations"},
+          {"POST", "/api/calibrations"},
+          {"GET", "/api/calibrations/{id}"},
+          {"POST", "/api/calibrations/{id}/cancel"}};
 }
 
 bool Api::authorized(const Request& req, Response& refusal) const {
@@ -325,8 +331,15 @@ Response Api::dispatch(const Request& req) {
   std::string templ;
   std::string id_text;
   if (seg.size() == 2 && (seg[1] == "health" || seg[1] == "openapi.json" || seg[1] == "presets" ||
-                          seg[1] == "campaigns")) {
+                          seg[1] == "campaigns" || seg[1] == "calibrations")) {
     templ = "/api/" + seg[1];
+  } else if (seg.size() >= 3 && seg.size() <= 4 && seg[1] == "calibrations" && !seg[2].empty()) {
+    id_text = seg[2];
+    if (seg.size() == 3) {
+      templ = "/api/calibrations/{id}";
+    } else if (seg[3] == "cancel") {
+      templ = "/api/calibrations/{id}/cancel";
+    }
   } else if (seg.size() >= 3 && seg.size() <= 4 && seg[1] == "campaigns" && !seg[2].empty()) {
     id_text = seg[2];
     if (seg.size() == 3) {
@@ -380,6 +393,15 @@ Response Api::dispatch(const Request& req) {
   if (templ == "/api/runs/{hash}") {
     no_query(req);
     return get_run(id_text);
+  }
+  if (templ == "/api/calibrations")
+    return m == "POST" ? create_calibration(req) : list_calibrations(req);
+  if (templ == "/api/calibrations/{id}/cancel")
+    return cancel_calibration(req, parse_campaign_id(id_text, "calibration"));
+  if (templ == "/api/calibrations/{id}") {
+    const auto cid = parse_campaign_id(id_text, "calibration");
+    no_query(req);
+    return get_calibration(cid);
   }
   const std::int64_t id = parse_campaign_id(id_text);
   if (templ == "/api/campaigns/{id}/cancel") return cancel_campaign(req, id);
@@ -446,6 +468,9 @@ json Api::campaign_json(const db::Campaign& c) {
   j["updated_at"] = c.updated_at;
   j["mean_run_wall_s"] = state.mean_run_wall_s;
   j["active"] = runner_.active_campaign && runner_.active_campaign() == c.id;
+  // A calibration's runs: the calibration runner grows and runs this campaign.
+  const auto calibration = calibration::calibration_of_campaign(c);
+  j["calibration_id"] = calibration ? json(*calibration) : json(nullptr);
   return j;
 }
 
@@ -659,15 +684,124 @@ Response Api::health() {
     if (c.status == db::CampaignStatus::queued || c.status == db::CampaignStatus::running)
       ++unfinished;
   const std::int64_t active = runner_.active_campaign ? runner_.active_campaign() : 0;
+  const std::int64_t active_cal = runner_.active_calibration ? runner_.active_calibration() : 0;
   return json_response(200, {{"status", "ok"},
                              {"version", options_.version},
                              {"schema_version", db::Store::schema_version()},
                              {"campaigns", campaigns.size()},
                              {"unfinished_campaigns", unfinished},
                              {"active_campaign", active ? json(active) : json(nullptr)},
+                             {"active_calibration", active_cal ? json(active_cal) : json(nullptr)},
                              {"workers", options_.workers},
                              {"auth_required", !options_.token.empty()},
                              {"uptime_s", unix_now() - started_at_}});
+}
+
+// ---------------------------------------------------------------- calibrations
+
+json Api::calibration_summary(std::int64_t id, bool detail) {
+  json j = calibration::calibration_json(store_, id, detail);
+  j["active"] = runner_.active_calibration && runner_.active_calibration() == id;
+  if (!detail) {
+    j.erase("result");
+    return j;
+  }
+  // What the dashboard draws against: the free parameters with their bounds and the targets,
+  // named as in the result (parsed again from the stored file: the names are the parser's).
+  json free = json::array(), targets = json::array();
+  try {
+    const auto spec = calibration::parse_calibration_spec(j["spec"]);
+    for (const auto& f : spec.free) {
+      free.push_back({{"name", f.name()},
+                      {"param", f.factor.param},
+                      {"contact", f.factor.contact},
+                      {"bounds", {f.lo, f.hi}},
+                      {"start", f.start ? json(*f.start) : json(nullptr)}});
+    }
+    for (const auto& t : spec.targets) {
+      json tj = {{"name", t.name}, {"metric", t.metric}, {"value", t.value}};
+      tj[t.has_sigma ? "sigma" : "weight"] = t.has_sigma ? t.scale : 1 / (t.scale * t.scale);
+      targets.push_back(tj);
+    }
+  } catch (const InputError&) {
+    // A stored file this build reads differently: the rest of the answer still stands.
+  }
+  j["free"] = free;
+  j["targets"] = targets;
+  // The CLI's --json keys at the top (null until the fit is done); the full result under
+  // "result", whose history is the top-level "history" (which also grows during the fit).
+  json& r = j["result"];
+  for (const char* k : {"best", "residuals", "uncertainty", "identifiable"})
+    j[k] = r.is_object() && r.contains(k) ? r[k] : json(nullptr);
+  if (r.is_object()) r.erase("history");
+  return j;
+}
+
+Response Api::list_calibrations(const Request& req) {
+  no_query(req);
+  json out = calibration::list_calibrations_json(store_);
+  const std::int64_t active = runner_.active_calibration ? runner_.active_calibration() : 0;
+  for (auto& c : out) c["active"] = active != 0 && c["id"].get<std::int64_t>() == active;
+  return json_response(200, out);
+}
+
+Response Api::get_calibration(std::int64_t id) {
+  if (!store_.get_calibration(id))
+    fail(404, "not_found", "no calibration with id " + std::to_string(id), "id");
+  return json_response(200, calibration_summary(id, true));
+}
+
+Response Api::create_calibration(const Request& req) {
+  const json body = parse_json_body(req);
+  no_query(req);
+  if (!body.is_object())
+    fail(422, "invalid_calibration", "the body must be a JSON object (a calibration file)");
+  calibration::CalibrationSpec spec;
+  calibration::Submitted sub;
+  try {
+    spec = calibration::parse_calibration_spec(body);
+    // Checks what needs the store (a surrogate's campaign_id) before storing anything.
+    sub = calibration::submit_calibration(store_, spec);
+  } catch (const InputError& e) {
+    fail(422, "invalid_calibration", e.what(), e.field());
+  }
+  if (sub.resumed) {
+    // The same file again: that calibration. One that failed is tried again (as the CLI does).
+    const auto c = store_.get_calibration(sub.id);
+    if (c && c->status == db::CalibrationStatus::failed) {
+      store_.set_calibration_status(sub.id, db::CalibrationStatus::queued,
+                                    "submitted again after: " + c->reason);
+      if (runner_.wake_calibrations) runner_.wake_calibrations();
+    }
+  } else {
+    store_.add_event("calibration_created",
+                     "calibration " + std::to_string(sub.id) + " \"" + spec.name + "\" (API)");
+    if (runner_.wake_calibrations) runner_.wake_calibrations();
+  }
+  json j = calibration_summary(sub.id, false);
+  j["created"] = !sub.resumed;
+  Response r = json_response(sub.resumed ? 200 : 201, j);
+  r.headers.emplace_back("Location", "/api/calibrations/" + std::to_string(sub.id));
+  return r;
+}
+
+Response Api::cancel_calibration(const Request& req, std::int64_t id) {
+  no_query(req);
+  if (req.body.find_first_not_of(" \t\r\n") != std::string::npos) {
+    const json body = parse_json_body(req);
+    if (!body.is_object() || !body.empty())
+      fail(422, "invalid_body", "cancel takes no body, or an empty JSON object {}");
+  }
+  const auto c = store_.get_calibration(id);
+  if (!c) fail(404, "not_found", "no calibration with id " + std::to_string(id), "id");
+  if (!calibration::cancel_calibration(store_, id))
+    fail(409, "conflict",
+         "calibration " + std::to_string(id) + " is already " +
+             std::string(db::to_string(c->status)));
+  store_.add_event("calibration_cancelled", "calibration " + std::to_string(id) + " (API)",
+                   c->campaign_id);
+  if (runner_.wake_calibrations) runner_.wake_calibrations();
+  return json_response(200, calibration_summary(id, false));
 }
 
 Response Api::static_file(const Request& req) {

@@ -44,8 +44,10 @@ struct ApiOptions {
 
 // What the API asks of the embedded scheduler.
 struct RunnerControl {
-  std::function<void()> wake;                     // a campaign was submitted
-  std::function<std::int64_t()> active_campaign;  // 0 when idle
+  std::function<void()> wake;                        // a campaign was submitted
+  std::function<std::int64_t()> active_campaign;     // 0 when idle
+  std::function<void()> wake_calibrations;           // a calibration was submitted or cancelled
+  std::function<std::int64_t()> active_calibration;  // 0 when idle
 };
 
 class Api {
@@ -66,6 +68,11 @@ class Api {
   Response campaign_sensitivity(std::int64_t id);
   Response campaign_csv(std::int64_t id);
   Response get_run(const std::string& hash);
+  Response create_calibration(const Request& req);
+  Response list_calibrations(const Request& req);
+  Response get_calibration(std::int64_t id);
+  Response cancel_calibration(const Request& req, std::int64_t id);
+  json calibration_summary(std::int64_t id, bool detail);
   Response presets();
   Response health();
   Response static_file(const Request& req);

@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "db/store.hpp"
+#include "orchestrator/calibrate.hpp"
 #include "orchestrator/campaign_spec.hpp"
 #include "orchestrator/local_executor.hpp"
 #include "orchestrator/scheduler.hpp"
@@ -18,11 +19,12 @@ bool unfinished(db::CampaignStatus s) {
   return s == db::CampaignStatus::queued || s == db::CampaignStatus::running;
 }
 
-// The oldest campaign still to run (list_campaigns is newest first).
+// The oldest campaign still to run (list_campaigns is newest first). A calibration's campaign
+// is left to the CalibrationRunner, which grows it batch by batch.
 std::optional<db::Campaign> next_campaign(db::Store& store) {
   std::optional<db::Campaign> pick;
   for (auto& c : store.list_campaigns())
-    if (unfinished(c.status)) pick = std::move(c);
+    if (unfinished(c.status) && !calibration::calibration_of_campaign(c)) pick = std::move(c);
   return pick;
 }
 
@@ -64,8 +66,10 @@ void CampaignRunner::loop() {
     }
   } catch (const std::exception& e) {
     std::cerr << "spreadsense serve: scheduler cannot open the store: " << e.what() << "\n";
+    started_.store(true);
     return;
   }
+  started_.store(true);
   std::map<std::int64_t, int> errors;  // campaign id -> scheduler failures in a row
   while (!stop_.load()) {
     std::optional<db::Campaign> next;

@@ -34,6 +34,9 @@ class CampaignRunner {
   // Stops the running campaign's workers (their runs go back to the queue) and joins.
   void stop();
   std::int64_t active_campaign() const { return active_.load(); }
+  // The start-up requeue of interrupted runs is over: another scheduler on the same store may
+  // claim runs from now on without having them requeued under it.
+  bool started() const { return started_.load(); }
 
  private:
   void loop();
@@ -42,6 +45,7 @@ class CampaignRunner {
   std::thread thread_;
   std::atomic<bool> stop_{false};
   std::atomic<std::int64_t> active_{0};
+  std::atomic<bool> started_{false};
   std::mutex mutex_;
   std::condition_variable cv_;
   bool woken_ = false;

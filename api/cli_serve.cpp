@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "api/api.hpp"
+#include "api/calibration_runner.hpp"
 #include "api/campaign_runner.hpp"
 #include "api/server.hpp"
 #include "db/store.hpp"
@@ -47,7 +48,8 @@ constexpr const char* kUsage =
     "  --demo         submit the demo campaigns (function OAT, Sobol, Morris and a small\n"
     "                 spreading OAT) unless they are already in the store\n"
     "The first line on stdout is 'spreadsense serve: dashboard at http://ADDR:PORT/'.\n"
-    "SIGINT/SIGTERM stop it: running runs go back to the queue and resume at the next start.\n";
+    "SIGINT/SIGTERM stop it: running runs go back to the queue and resume at the next start\n"
+    "(a running calibration too).\n";
 
 std::atomic<bool> g_stop{false};
 extern "C" void on_serve_signal(int) { g_stop.store(true); }
@@ -217,8 +219,13 @@ int cmd_serve(const std::vector<std::string>& args) {
     db::Store store(o.db);
     DatabaseLock lock(o.db);
     api::CampaignRunner runner({o.db, self_binary(), o.workers, 2.0});
+    // Calibrations run beside the campaigns (api/calibration_runner.hpp).
+    api::CalibrationRunner calibrations(
+        {o.db, self_binary(), o.workers, 2.0, [&runner] { return runner.started(); }});
     api::RunnerControl control{[&runner] { runner.wake(); },
-                               [&runner] { return runner.active_campaign(); }};
+                               [&runner] { return runner.active_campaign(); },
+                               [&calibrations] { calibrations.wake(); },
+                               [&calibrations] { return calibrations.active_calibration(); }};
     const int workers =
         static_cast<int>(o.workers ? o.workers : std::max(1u, std::thread::hardware_concurrency()));
     api::Api api({o.static_dir, o.token, workers, SS_VERSION}, store, control);
@@ -238,6 +245,7 @@ int cmd_serve(const std::vector<std::string>& args) {
     // default disposition; the HTTP threads (started below) inherit the block, so a client that
     // hangs up makes send() fail with EPIPE instead of killing the service.
     runner.start();
+    calibrations.start();
     sigset_t pipe_set;
     sigemptyset(&pipe_set);
     sigaddset(&pipe_set, SIGPIPE);
@@ -275,7 +283,9 @@ int cmd_serve(const std::vector<std::string>& args) {
     std::cerr << "spreadsense serve: stopping (running runs go back to the queue)\n";
     server.stop();
     http.join();
+    calibrations.request_stop();  // both stop their workers at once
     runner.stop();
+    calibrations.stop();
     return kExitOk;
   } catch (const std::exception& e) {
     std::cerr << "spreadsense serve: " << e.what() << "\n";

@@ -9,7 +9,7 @@ constexpr const char* kDocument = R"JSON({
   "openapi": "3.0.3",
   "info": {
     "title": "spreadsense",
-    "description": "DEM powder-spreading campaigns: submit a design of experiments, follow its runs, read sensitivity results. Errors are {\"error\": {\"code\", \"message\", \"field\"}}. When the server was started with --token, every POST needs Authorization: Bearer <token>.",
+    "description": "DEM powder-spreading campaigns: submit a design of experiments, follow its runs, read sensitivity results; calibrations: fit free contact parameters to measured targets and read how well each is determined. Errors are {\"error\": {\"code\", \"message\", \"field\"}}. When the server was started with --token, every POST needs Authorization: Bearer <token>.",
     "version": "VERSION"
   },
   "servers": [{"url": "/"}],
@@ -18,6 +18,8 @@ constexpr const char* kDocument = R"JSON({
     "parameters": {
       "CampaignId": {"name": "id", "in": "path", "required": true,
                      "schema": {"type": "integer", "minimum": 1}},
+      "CalibrationId": {"name": "id", "in": "path", "required": true,
+                        "schema": {"type": "integer", "minimum": 1}},
       "RunHash": {"name": "hash", "in": "path", "required": true,
                   "description": "SHA-256 of the run's resolved scene, 64 lowercase hex digits",
                   "schema": {"type": "string", "pattern": "^[0-9a-f]{64}$"}}
@@ -31,7 +33,7 @@ constexpr const char* kDocument = R"JSON({
                    "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
       "MethodNotAllowed": {"description": "the path exists but not with this method (Allow header lists them)",
                            "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
-      "Conflict": {"description": "the campaign is already finished or cancelled",
+      "Conflict": {"description": "the campaign or calibration is already finished or cancelled",
                    "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
       "LengthRequired": {"description": "a chunked request body: bodies must come with Content-Length",
                          "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
@@ -39,7 +41,7 @@ constexpr const char* kDocument = R"JSON({
                    "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
       "UnsupportedMediaType": {"description": "a body that is not application/json",
                                "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
-      "Unprocessable": {"description": "well-formed JSON that is not a valid campaign; field is its JSON path",
+      "Unprocessable": {"description": "well-formed JSON that is not a valid campaign or calibration file; field is its JSON path",
                         "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}}
     },
     "schemas": {
@@ -87,7 +89,8 @@ constexpr const char* kDocument = R"JSON({
           "design": {"type": "string"}, "factors": {"type": "array", "items": {"type": "string"}},
           "base_preset": {"type": "string"},
           "created_at": {"type": "number"}, "updated_at": {"type": "number"},
-          "active": {"type": "boolean", "description": "the embedded scheduler is running it now"}
+          "active": {"type": "boolean", "description": "the embedded scheduler is running it now"},
+          "calibration_id": {"type": "integer", "nullable": true, "description": "the calibration whose runs this campaign holds, if any"}
         }
       },
       "CampaignDetail": {
@@ -107,6 +110,67 @@ constexpr const char* kDocument = R"JSON({
           "reason": {"type": "string"},
           "series": {"type": "object", "description": "only with ?series=KEY,..."}
         }
+      },
+      "CalibrationFile": {
+        "type": "object", "additionalProperties": false,
+        "description": "A calibration file as in orchestrator/CALIBRATION.md; validated as `spreadsense calibrate` does.",
+        "required": ["name", "free", "targets", "method"],
+        "properties": {
+          "name": {"type": "string", "minLength": 1, "maxLength": 200},
+          "base": {"type": "object", "description": "the targets' default scene: {\"preset\": NAME, \"overrides\": {...}} or {\"scene\": {...}}"},
+          "free": {"type": "array", "minItems": 1, "maxItems": 32, "items": {
+            "type": "object", "required": ["param", "bounds"],
+            "properties": {"param": {"type": "string"}, "contact": {"type": "string"},
+                           "bounds": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2},
+                           "start": {"type": "number"}}}},
+          "targets": {"type": "array", "minItems": 1, "maxItems": 64, "items": {
+            "type": "object", "required": ["metric", "value"],
+            "properties": {"metric": {"type": "string"}, "value": {"type": "number"},
+                           "sigma": {"type": "number", "exclusiveMinimum": true, "minimum": 0},
+                           "weight": {"type": "number", "exclusiveMinimum": true, "minimum": 0},
+                           "name": {"type": "string"}, "scene": {"type": "object"}}}},
+          "method": {"type": "object", "required": ["type"], "properties": {
+            "type": {"type": "string", "enum": ["direct", "surrogate"]},
+            "algorithm": {"type": "string", "enum": ["bobyqa", "cobyla", "neldermead", "sbplx", "direct_l", "crs2"]},
+            "max_evaluations": {"type": "integer", "minimum": 1}, "starts": {"type": "integer", "minimum": 1},
+            "seed": {"type": "integer", "minimum": 0}, "xtol": {"type": "number"}, "surrogate": {"type": "object"}}},
+          "analysis": {"type": "object", "properties": {"fd_step": {"type": "number"}, "replicates": {"type": "integer"},
+                                                        "identifiability_threshold": {"type": "number"}}},
+          "limits": {"type": "object", "properties": {"run_timeout_s": {"type": "number"}, "max_attempts": {"type": "integer"}}}
+        }
+      },
+      "CalibrationState": {
+        "type": "object",
+        "description": "A stored calibration, as `spreadsense calibrate show --json` lists it.",
+        "properties": {
+          "id": {"type": "integer"}, "name": {"type": "string"},
+          "status": {"type": "string", "enum": ["queued", "running", "done", "failed", "cancelled"]},
+          "reason": {"type": "string", "description": "why it failed or stopped (a stopped service queues it: it resumes at the next start)"},
+          "campaign_id": {"type": "integer", "nullable": true, "description": "the campaign that holds its runs"},
+          "created_at": {"type": "number"}, "updated_at": {"type": "number"},
+          "evaluations": {"type": "integer", "description": "evaluated points so far"},
+          "best_misfit": {"type": "number", "nullable": true},
+          "active": {"type": "boolean", "description": "the service is running it now"},
+          "created": {"type": "boolean", "description": "POST only: false when the same file was already submitted"}
+        }
+      },
+      "CalibrationDetail": {
+        "allOf": [{"$ref": "#/components/schemas/CalibrationState"}, {"type": "object", "properties": {
+          "spec": {"$ref": "#/components/schemas/CalibrationFile"},
+          "free": {"type": "array", "items": {"type": "object", "properties": {"name": {"type": "string"}, "param": {"type": "string"},
+                   "contact": {"type": "string"}, "bounds": {"type": "array", "items": {"type": "number"}}, "start": {"type": "number", "nullable": true}}}},
+          "targets": {"type": "array", "items": {"type": "object", "properties": {"name": {"type": "string"}, "metric": {"type": "string"},
+                      "value": {"type": "number"}, "sigma": {"type": "number"}, "weight": {"type": "number"}}}},
+          "best": {"type": "object", "nullable": true, "additionalProperties": {"type": "number"}, "description": "FACTOR: value; null until done"},
+          "residuals": {"type": "object", "nullable": true, "additionalProperties": {"type": "number", "nullable": true}, "description": "TARGET: fitted - value, in the metric's units"},
+          "uncertainty": {"type": "object", "nullable": true, "additionalProperties": {"type": "number", "nullable": true}, "description": "FACTOR: standard deviation (Gauss-Newton, with replicate noise); null where not identifiable"},
+          "identifiable": {"type": "object", "nullable": true, "additionalProperties": {"type": "boolean"}},
+          "result": {"type": "object", "nullable": true, "description": "the full result of orchestrator/CALIBRATION.md (targets with normalised residuals, correlation, covariance, identifiability, chi2, stop_reason, notes), without its history"},
+          "history": {"type": "array", "description": "every evaluated point so far, in order", "items": {"type": "object", "properties": {
+            "seq": {"type": "integer"}, "phase": {"type": "string", "enum": ["fit", "design", "confirm", "explore", "sensitivity", "replicate"]},
+            "params": {"type": "object", "additionalProperties": {"type": "number"}},
+            "outputs": {"type": "object", "additionalProperties": {"type": "number", "nullable": true}},
+            "misfit": {"type": "number", "nullable": true, "description": "sum of squared normalised residuals; null where a run failed"}}}}}}]
       },
       "Run": {
         "type": "object",
@@ -174,6 +238,33 @@ constexpr const char* kDocument = R"JSON({
       "parameters": [{"$ref": "#/components/parameters/CampaignId"}],
       "responses": {"200": {"description": "CSV", "content": {"text/csv": {"schema": {"type": "string"}}}},
                     "400": {"$ref": "#/components/responses/BadRequest"}, "404": {"$ref": "#/components/responses/NotFound"}}}},
+    "/api/calibrations": {
+      "get": {"summary": "All calibrations with status, evaluations so far and best misfit, newest first",
+        "responses": {"200": {"description": "calibrations", "content": {"application/json": {"schema": {"type": "array", "items": {"$ref": "#/components/schemas/CalibrationState"}}}}}}},
+      "post": {"summary": "Submit a calibration file; the service fits it in the background",
+        "security": [{"bearer": []}, {}],
+        "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationFile"}}}},
+        "responses": {
+          "201": {"description": "created (Location header)", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationState"}}}},
+          "200": {"description": "the same file was already submitted: that calibration (tried again if it had failed)", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationState"}}}},
+          "400": {"$ref": "#/components/responses/BadRequest"}, "401": {"$ref": "#/components/responses/Unauthorized"},
+          "411": {"$ref": "#/components/responses/LengthRequired"},
+          "413": {"$ref": "#/components/responses/TooLarge"}, "415": {"$ref": "#/components/responses/UnsupportedMediaType"},
+          "422": {"$ref": "#/components/responses/Unprocessable"}}}
+    },
+    "/api/calibrations/{id}": {"get": {"summary": "One calibration: status, best, residuals, uncertainty, identifiable, the full result and the history of evaluations",
+      "parameters": [{"$ref": "#/components/parameters/CalibrationId"}],
+      "responses": {"200": {"description": "calibration", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationDetail"}}}},
+                    "400": {"$ref": "#/components/responses/BadRequest"}, "404": {"$ref": "#/components/responses/NotFound"}}}},
+    "/api/calibrations/{id}/cancel": {"post": {"summary": "Cancel the calibration: its queued runs are cancelled, the fit stops at its next batch",
+      "security": [{"bearer": []}, {}],
+      "parameters": [{"$ref": "#/components/parameters/CalibrationId"}],
+      "requestBody": {"required": false, "content": {"application/json": {"schema": {"type": "object", "maxProperties": 0}}}},
+      "responses": {"200": {"description": "cancelled", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationState"}}}},
+                    "400": {"$ref": "#/components/responses/BadRequest"}, "401": {"$ref": "#/components/responses/Unauthorized"},
+                    "404": {"$ref": "#/components/responses/NotFound"}, "409": {"$ref": "#/components/responses/Conflict"},
+                    "411": {"$ref": "#/components/responses/LengthRequired"}, "413": {"$ref": "#/components/responses/TooLarge"},
+                    "415": {"$ref": "#/components/responses/UnsupportedMediaType"}, "422": {"$ref": "#/components/responses/Unprocessable"}}}},
     "/api/runs/{hash}": {"get": {"summary": "One run: resolved scene, metrics, series",
       "parameters": [{"$ref": "#/components/parameters/RunHash"}],
       "responses": {"200": {"description": "run", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Run"}}}},

@@ -908,4 +908,12 @@ bool cancel_calibration(db::Store& store, std::int64_t id) {
   return true;
 }
 
+std::optional<std::int64_t> calibration_of_campaign(const db::Campaign& c) {
+  const auto spec = json::parse(c.spec_json, nullptr, false);
+  if (!spec.is_object()) return std::nullopt;
+  const auto it = spec.find("calibration_id");
+  if (it == spec.end() || !it->is_number_integer()) return std::nullopt;
+  return it->get<std::int64_t>();
+}
+
 }  // namespace ss::calibration

@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -141,5 +142,9 @@ json list_calibrations_json(db::Store& store);  // newest first, without history
 // Marks it cancelled and cancels its campaign's queued runs; a running fit stops at its next
 // batch. false if it had already ended.
 bool cancel_calibration(db::Store& store, std::int64_t id);
+
+// The calibration whose runs campaign `c` holds (run_calibration names it in the campaign's
+// spec), if any: a campaign scheduler must leave such a campaign to its calibration.
+std::optional<std::int64_t> calibration_of_campaign(const db::Campaign& c);
 
 }  // namespace ss::calibration

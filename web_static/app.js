@@ -1,5 +1,7 @@
 // The dashboard: #/ campaigns (list with live progress, submit form), #/campaigns/ID (runs,
-// effects, profiles, sensitivity), #/runs/HASH (bed height map, metrics, health).
+// effects, profiles, sensitivity), #/runs/HASH (bed height map, metrics, health),
+// #/calibrations (list, submit form), #/calibrations/ID (misfit, parameter traces, residuals,
+// uncertainty and identifiability).
 import { ApiError, getJSON, postJSON, token } from './api.js';
 import * as P from './plots.js';
 
@@ -208,7 +210,7 @@ function campaignRows(list) {
   return list.map((c) => el('tr', { dataset: { campaign: c.id } },
     el('td', { class: 'num', text: c.id }),
     el('td', {}, el('a', { href: `#/campaigns/${c.id}`, text: c.name })),
-    el('td', { text: c.design }),
+    el('td', {}, c.calibration_id ? el('a', { href: `#/calibrations/${c.calibration_id}`, text: `calibration ${c.calibration_id}` }) : c.design),
     el('td', { text: c.base_preset || '(scene)' }),
     el('td', {}, statusBadge(c.status)),
     el('td', {}, progressBar(c)),
@@ -348,12 +350,168 @@ async function runPage(hash) {
   document.body.dataset.ready = `run:${hash}`;
 }
 
+// ---------------------------------------------------------------- calibrations page
+
+// Targets produced at x = (0.3, 0.7) by two linear functions: the fit recovers them in a second.
+function exampleCalibration() {
+  // x1, x2 are set by the fit; a non-integer placeholder keeps them continuous (JSON has no 0.0).
+  const scene = (c) => ({ kind: 'function', name: 'linear', coefficients: c, noise_std: 0, seed: 1, replicate: 0, x1: 0.5, x2: 0.5 });
+  return {
+    name: `linear-${new Date().toISOString().slice(11, 19).replaceAll(':', '')}`,
+    free: [{ param: 'x1', bounds: [0, 1], start: 0.8 }, { param: 'x2', bounds: [0, 1], start: 0.2 }],
+    targets: [{ name: 'A', metric: 'y', value: 1.7, sigma: 0.02, scene: scene([1, 2]) },
+              { name: 'B', metric: 'y', value: 0.2, sigma: 0.02, scene: scene([3, -1]) }],
+    method: { type: 'direct', algorithm: 'bobyqa', max_evaluations: 40 },
+    analysis: { replicates: 1 },
+  };
+}
+
+function calibrationRows(list) {
+  return list.map((c) => el('tr', { dataset: { calibration: c.id } },
+    el('td', { class: 'num', text: c.id }),
+    el('td', {}, el('a', { href: `#/calibrations/${c.id}`, text: c.name })),
+    el('td', {}, statusBadge(c.status)),
+    el('td', { class: 'num', text: c.evaluations }),
+    el('td', { class: 'num', text: fmt(c.best_misfit) }),
+    el('td', {}, c.campaign_id ? el('a', { href: `#/campaigns/${c.campaign_id}`, text: `campaign ${c.campaign_id}` }) : '–'),
+    el('td', { class: 'muted', text: c.reason || '' })));
+}
+
+async function calibrationsPage() {
+  const list = await getJSON('api/calibrations');
+  const tbody = el('tbody', {}, calibrationRows(list));
+  const empty = el('p', { class: 'muted', text: 'No calibration yet: submit one below.', hidden: list.length > 0 });
+  const table = el('table', { 'aria-label': 'calibrations' },
+    el('thead', {}, el('tr', {}, ['id', 'name', 'status', 'evaluations', 'best misfit', 'runs', 'reason'].map((h) => el('th', { text: h })))), tbody);
+  const text = el('textarea', { name: 'calibration_json', spellcheck: 'false', 'aria-label': 'calibration JSON' });
+  text.value = JSON.stringify(exampleCalibration(), null, 2);
+  const message = el('div', { role: 'status' });
+  const form = el('form', { class: 'submit', 'aria-label': 'submit a calibration', onsubmit: async (e) => {
+    e.preventDefault();
+    message.replaceChildren(el('span', { class: 'muted', text: 'Submitting…' }));
+    try {
+      const res = await postJSON('api/calibrations', text.value);
+      message.replaceChildren(el('span', { class: 'ok', text: res.created ? `Calibration ${res.id} created.` : `Same file as calibration ${res.id}.` }));
+      location.hash = `#/calibrations/${res.id}`;
+    } catch (err) {
+      showError(message, err);
+    }
+  } },
+  el('p', { class: 'muted' }, 'A calibration file as in orchestrator/CALIBRATION.md: free parameters with bounds, targets (metric, value, sigma, scene), method. ',
+     'The example fits two parameters of linear function scenes.'),
+  text, el('p', {}, el('button', { type: 'submit', text: 'Submit calibration' })), message);
+  app.replaceChildren(el('h1', { text: 'Calibrations' }), empty, el('div', { class: 'table-wrap' }, table),
+    el('h2', { text: 'Submit a calibration' }), form);
+  document.body.dataset.ready = 'calibrations';
+  every(1500, async () => {
+    const now = await getJSON('api/calibrations');
+    tbody.replaceChildren(...calibrationRows(now));
+    empty.hidden = now.length > 0;
+  });
+}
+
+// ---------------------------------------------------------------- calibration page
+
+function parameterTable(c) {
+  const r = c.result;
+  const share = r && r.identifiability ? r.identifiability.null_share : {};
+  const rows = c.free.map((f) => {
+    const ok = c.identifiable ? c.identifiable[f.name] : null;
+    return el('tr', { dataset: { param: f.name } },
+      el('td', { text: f.name }),
+      el('td', { class: 'num', text: `${fmt(f.bounds[0])} – ${fmt(f.bounds[1])}` }),
+      el('td', { class: 'num', text: fmt(f.start) }),
+      el('td', { class: 'num', text: c.best ? fmt(c.best[f.name], 6) : '–' }),
+      el('td', { class: 'num', text: c.uncertainty ? fmt(c.uncertainty[f.name], 3) : '–' }),
+      el('td', {}, ok == null ? '–' : el('span', { class: `verdict ${ok ? 'yes' : 'no'}`, text: ok ? 'identifiable' : 'NOT identifiable' })),
+      el('td', { class: 'num', text: share && share[f.name] != null ? fmt(share[f.name], 3) : '–' }));
+  });
+  return el('div', { class: 'table-wrap' }, el('table', { 'aria-label': 'parameters' },
+    el('thead', {}, el('tr', {}, ['parameter', 'bounds', 'start', 'best', '± std', 'verdict', 'null share'].map((h) => el('th', { text: h })))),
+    el('tbody', {}, rows)));
+}
+
+function targetTable(c) {
+  const r = c.result;
+  const rows = c.targets.map((t) => {
+    const rt = r && r.targets ? r.targets[t.name] : null;
+    return el('tr', { dataset: { target: t.name } },
+      el('td', { text: t.name }), el('td', { text: t.metric }),
+      el('td', { class: 'num', text: fmt(t.value, 6) }),
+      el('td', { class: 'num', text: t.sigma != null ? fmt(t.sigma) : `weight ${fmt(t.weight)}` }),
+      el('td', { class: 'num', text: r ? fmt(r.outputs[t.name], 6) : '–' }),
+      el('td', { class: 'num', text: c.residuals ? fmt(c.residuals[t.name]) : '–' }),
+      el('td', { class: 'num', text: rt ? fmt(rt.effective_sigma) : '–' }),
+      el('td', { class: 'num', text: rt ? fmt(rt.normalised_residual, 3) : '–' }));
+  });
+  return el('div', { class: 'table-wrap' }, el('table', { 'aria-label': 'targets' },
+    el('thead', {}, el('tr', {}, ['target', 'metric', 'value', 'σ', 'fitted', 'residual', 'σ_eff', 'residual / σ_eff'].map((h) => el('th', { text: h })))),
+    el('tbody', {}, rows)));
+}
+
+async function calibrationPage(id) {
+  const mine = view;
+  const header = el('div');
+  const paramsBox = el('div');
+  const targetsBox = el('div');
+  const misfitBox = el('div', { class: 'card' });
+  const tracesBox = el('div');
+  const residualBox = el('div', { class: 'card' });
+  const uncertaintyBox = el('div', { class: 'card' });
+  const notesBox = el('div');
+  app.replaceChildren(header,
+    el('h2', { text: 'Parameters' }), paramsBox,
+    el('h2', { text: 'Targets' }), targetsBox,
+    el('h2', { text: 'Misfit against evaluation' }), misfitBox,
+    el('h2', { text: 'Parameter traces' }), tracesBox,
+    el('div', { class: 'grid' },
+      el('div', {}, el('h2', { text: 'Residuals' }), residualBox),
+      el('div', {}, el('h2', { text: 'Uncertainty' }), uncertaintyBox)),
+    notesBox);
+
+  let lastKey = '';
+  async function refresh() {
+    const c = await getJSON(`api/calibrations/${id}`);
+    if (mine !== view) return;
+    const key = `${c.status}:${c.history.length}`;
+    if (key === lastKey) return;
+    lastKey = key;
+    const r = c.result;
+    header.replaceChildren(el('h1', {}, `Calibration ${c.id}: ${c.name} `, statusBadge(c.status)),
+      el('div', { class: 'summary' },
+        el('span', { text: `${c.history.length} evaluations, best misfit ${fmt(c.best_misfit)}` }),
+        r ? el('span', { class: 'muted', text: `${r.method.type} ${r.method.algorithm} · χ² ${fmt(r.chi2)} · dof ${r.dof} · stop: ${r.stop_reason}` }) : null,
+        c.reason && c.status !== 'done' ? el('span', { class: 'muted', text: c.reason }) : null,
+        c.campaign_id ? el('a', { href: `#/campaigns/${c.campaign_id}`, text: `runs (campaign ${c.campaign_id})` }) : null,
+        FINISHED.has(c.status) ? null : el('button', { class: 'danger', text: 'Cancel', onclick: async (e) => {
+          e.target.disabled = true;
+          try { await postJSON(`api/calibrations/${c.id}/cancel`, {}); } catch (err) { showError(notesBox, err); }
+          lastKey = '';
+          await refresh();
+        } })));
+    paramsBox.replaceChildren(parameterTable(c));
+    targetsBox.replaceChildren(targetTable(c));
+    await plotInto(misfitBox, 'calib-misfit', P.misfitFigure(c.history), 'No evaluation yet.');
+    await plotGrid(tracesBox, P.parameterTraceFigures(c.history, c.free, c.best, c.uncertainty), 'No evaluation yet.');
+    await plotInto(residualBox, 'calib-residuals', P.residualFigure(r), 'Residuals come with the result, when the fit is done.');
+    await plotInto(uncertaintyBox, 'calib-uncertainty', P.uncertaintyFigure(r, c.free), 'The uncertainty comes with the result, when the fit is done.');
+    notesBox.replaceChildren(...(r && r.notes && r.notes.length ? [el('h2', { text: 'Notes' }), el('ul', { class: 'muted' }, r.notes.map((n) => el('li', { text: n })))] : []));
+    if (mine === view) document.body.dataset.ready = `calibration:${id}:${c.status}:${c.history.length}`;
+  }
+  await refresh();
+  every(1500, async () => {
+    const status = header.querySelector('.status');
+    if (status && FINISHED.has(status.textContent)) return;
+    await refresh();
+  });
+}
+
 // ---------------------------------------------------------------- shell
 
 async function header() {
   try {
     const h = await getJSON('api/health');
-    document.getElementById('health').textContent = `v${h.version} · ${h.workers} workers · ${h.active_campaign ? `running campaign ${h.active_campaign}` : 'idle'}`;
+    document.getElementById('health').textContent = `v${h.version} · ${h.workers} workers · ${h.active_campaign ? `running campaign ${h.active_campaign}` : 'idle'}${h.active_calibration ? ` · calibration ${h.active_calibration}` : ''}`;
     const box = document.getElementById('token-box');
     box.hidden = !h.auth_required;
     const input = document.getElementById('token');
@@ -373,6 +531,8 @@ async function route() {
   try {
     if (typeof Plotly === 'undefined') throw new Error('Plotly is missing: run scripts/setup.sh (it installs web_static/node_modules).');
     if ((m = hash.match(/^#\/campaigns\/(\d+)$/))) await campaignPage(Number(m[1]));
+    else if ((m = hash.match(/^#\/calibrations\/(\d+)$/))) await calibrationPage(Number(m[1]));
+    else if (hash === '#/calibrations') await calibrationsPage();
     else if ((m = hash.match(/^#\/runs\/([0-9a-f]{64})$/))) await runPage(m[1]);
     else await campaignsPage();
   } catch (e) {

@@ -229,3 +229,88 @@ export function gridFigure(grid, title, unit) {
   Object.assign(layout.yaxis, { scaleanchor: 'x', constrain: 'domain' });
   return { data: [{ type: 'heatmap', x0, dx: box, y0, dy: box, z, colorscale: 'Viridis', colorbar: { title: { text: unit } } }], layout };
 }
+
+// ---------------------------------------------------------------- calibrations
+
+const PHASE_COLOURS = { fit: '#24476b', design: '#7f7f7f', confirm: '#2ca02c', explore: '#ff7f0e', sensitivity: '#9467bd', replicate: '#8c564b' };
+
+function hline(y, colour, dash = 'dash') {
+  return { type: 'line', xref: 'paper', x0: 0, x1: 1, y0: y, y1: y, line: { color: colour, width: 1.2, dash } };
+}
+
+// Misfit of every evaluation (coloured by phase) and the best so far; log scale when positive.
+export function misfitFigure(history) {
+  if (!history || !history.length) return null;
+  const x = history.map((e) => e.seq);
+  const y = history.map((e) => (e.misfit == null ? null : e.misfit));
+  let best = null;
+  const running = y.map((v) => { if (v != null && (best == null || v < best)) best = v; return best; });
+  const finite = y.filter((v) => v != null);
+  const layout = baseLayout('Misfit against evaluation', 'evaluation', 'misfit Σ((y − target)/σ)²');
+  if (finite.length && finite.every((v) => v > 0)) layout.yaxis.type = 'log';
+  return {
+    data: [
+      { type: 'scatter', mode: 'markers', name: 'evaluation', x, y, text: history.map((e) => e.phase),
+        hovertemplate: '%{text} %{x}: %{y}<extra></extra>', marker: { size: 7, color: history.map((e) => PHASE_COLOURS[e.phase] ?? '#3d4a5c') } },
+      { type: 'scatter', mode: 'lines', name: 'best so far', x, y: running, line: { color: '#c0392b', shape: 'hv' } },
+    ],
+    layout,
+  };
+}
+
+// One figure per free parameter: its value at each evaluation, the bounds (dashed), and once
+// the fit is done the best value with its ± std band.
+export function parameterTraceFigures(history, free, best, uncertainty) {
+  if (!history || !history.length) return [];
+  return free.map((f, i) => {
+    const colour = colourAt(i);
+    const shapes = [hline(f.bounds[0], '#667085'), hline(f.bounds[1], '#667085')];
+    const b = best ? best[f.name] : null;
+    const s = uncertainty ? uncertainty[f.name] : null;
+    if (b != null && s != null) shapes.push({ type: 'rect', xref: 'paper', x0: 0, x1: 1, y0: b - s, y1: b + s, line: { width: 0 }, fillcolor: rgba(colour, 0.15) });
+    if (b != null) shapes.push(hline(b, colour, 'dot'));
+    const layout = baseLayout(`${f.name} against evaluation (dashed: bounds${b != null ? ', band: best ± std' : ''})`, 'evaluation', f.name);
+    layout.shapes = shapes;
+    const span = f.bounds[1] - f.bounds[0];
+    layout.yaxis.range = [f.bounds[0] - 0.05 * span, f.bounds[1] + 0.05 * span];
+    return {
+      id: `calib-param:${f.name}`,
+      fig: { data: [{ type: 'scatter', mode: 'lines+markers', name: f.name, x: history.map((e) => e.seq),
+                      y: history.map((e) => (e.params ? e.params[f.name] ?? null : null)), line: { color: colour, width: 1 }, marker: { size: 5 } }], layout },
+    };
+  });
+}
+
+// Residual per target in units of its effective sigma (sigma with the replicates' noise).
+export function residualFigure(result) {
+  if (!result || !result.targets) return null;
+  const names = Object.keys(result.targets);
+  if (!names.length) return null;
+  const r = names.map((n) => result.targets[n].normalised_residual);
+  const data = [{ type: 'bar', name: 'residual / σ_eff', x: names, y: r,
+                  marker: { color: r.map((v) => (v == null ? '#b8c0cc' : Math.abs(v) > 2 ? '#c0392b' : '#24476b')) },
+                  text: names.map((n) => `fitted ${result.outputs[n]} vs ${result.targets[n].value}`), textposition: 'none', hovertemplate: '%{x}: %{y:.3g} σ<br>%{text}<extra></extra>' }];
+  const layout = baseLayout('Residual per target, in σ_eff (dashed: ±1)', '', '(fitted − target) / σ_eff');
+  layout.shapes = [hline(1, '#667085'), hline(-1, '#667085'), hline(0, '#1d2430', 'solid')];
+  return { data, layout };
+}
+
+// Best ± std of each parameter, scaled to its bounds (0 = lower, 1 = upper); a parameter the
+// targets do not determine is drawn as a red cross without a bar.
+export function uncertaintyFigure(result, free) {
+  if (!result || !result.best || !free.length) return null;
+  const rows = free.filter((f) => result.best[f.name] != null);
+  if (!rows.length) return null;
+  const span = (f) => f.bounds[1] - f.bounds[0];
+  const ok = rows.map((f) => result.identifiable[f.name] === true);
+  const data = [{ type: 'scatter', mode: 'markers', name: 'best ± std', y: rows.map((f) => f.name),
+                  x: rows.map((f) => (result.best[f.name] - f.bounds[0]) / span(f)),
+                  error_x: { type: 'data', array: rows.map((f) => (result.uncertainty[f.name] == null ? 0 : result.uncertainty[f.name] / span(f))), visible: true, thickness: 2 },
+                  text: rows.map((f, i) => `${result.best[f.name]} ± ${result.uncertainty[f.name] ?? '?'}${ok[i] ? '' : ' (not identifiable)'}`),
+                  hovertemplate: '%{y}: %{text}<extra></extra>',
+                  marker: { size: 11, symbol: ok.map((v) => (v ? 'circle' : 'x')), color: ok.map((v) => (v ? '#2f8f4e' : '#c0392b')) } }];
+  const layout = baseLayout('Best ± std within the bounds (red cross: not identifiable)', 'within bounds (0: lower, 1: upper)', '');
+  layout.xaxis.range = [-0.05, 1.05];
+  layout.margin.l = 170;
+  return { data, layout };
+}

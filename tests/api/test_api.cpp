@@ -308,6 +308,71 @@ std::vector<std::vector<std::string>> parse_csv(const std::string& text) {
   return rows;
 }
 
+// ---------------------------------------------------------------- calibrations
+
+// y = c . x on the function scene, without noise: a closed form to check the fit against.
+json linear_fn_scene(std::vector<double> c) {
+  json s = {{"kind", "function"}, {"name", "linear"}, {"coefficients", c},
+            {"noise_std", 0.0},   {"seed", 1},        {"replicate", 0}};
+  for (std::size_t i = 0; i < c.size(); ++i) s["x" + std::to_string(i + 1)] = 0.0;
+  return s;
+}
+
+// Targets A = x1 + 2 x2 = 1.7 and B = 3 x1 - x2 = 0.2: the unique solution is x = (0.3, 0.7).
+constexpr double kLinearSigma = 0.02;
+json linear_calibration(const std::string& name) {
+  return {{"name", name},
+          {"free",
+           {{{"param", "x1"}, {"bounds", {0.0, 1.0}}, {"start", 0.8}},
+            {{"param", "x2"}, {"bounds", {0.0, 1.0}}, {"start", 0.2}}}},
+          {"targets",
+           {{{"name", "A"},
+             {"metric", "y"},
+             {"value", 1.7},
+             {"sigma", kLinearSigma},
+             {"scene", linear_fn_scene({1, 2})}},
+            {{"name", "B"},
+             {"metric", "y"},
+             {"value", 0.2},
+             {"sigma", kLinearSigma},
+             {"scene", linear_fn_scene({3, -1})}}}},
+          {"method", {{"type", "direct"}, {"algorithm", "bobyqa"}, {"max_evaluations", 40}}},
+          {"analysis", {{"replicates", 1}}}};
+}
+
+// A packing scene (a couple of seconds a run): slow enough to be caught running.
+json packing_calibration(const std::string& name, int seed, int max_evaluations) {
+  return {
+      {"name", name},
+      {"base", {{"preset", "packing"}, {"overrides", {{"seed", seed}, {"settle_time_s", 0.004}}}}},
+      {"free", {{{"param", "restitution"}, {"contact", "po/po"}, {"bounds", {0.2, 0.9}}}}},
+      {"targets", {{{"metric", "packing_fraction"}, {"value", 0.5}, {"sigma", 0.01}}}},
+      {"method",
+       {{"type", "direct"}, {"algorithm", "bobyqa"}, {"max_evaluations", max_evaluations}}},
+      {"analysis", {{"replicates", 1}}},
+      {"limits", {{"run_timeout_s", 300}}}};
+}
+
+json wait_for_calibration(int port, std::int64_t id, const std::set<std::string>& until,
+                          std::chrono::seconds limit = 120s) {
+  const auto deadline = std::chrono::steady_clock::now() + limit;
+  json c;
+  while (std::chrono::steady_clock::now() < deadline) {
+    c = request(port, "GET", "/api/calibrations/" + std::to_string(id)).json_body();
+    if (c.is_object() && until.count(c.value("status", ""))) return c;
+    std::this_thread::sleep_for(100ms);
+  }
+  ADD_FAILURE() << "calibration " << id << " did not reach the wanted status: " << c.dump();
+  return c;
+}
+
+std::int64_t count_rows(const std::string& db, const std::string& sql) {
+  ss::db::Connection conn(db);
+  auto st = conn.prepare(sql);
+  st.step();
+  return st.int64_at(0);
+}
+
 class ApiTest : public ::testing::Test {
  protected:
   TempDir dir;
@@ -837,6 +902,10 @@ TEST_F(ApiTest, OpenApiDocumentMatchesTheRoutes) {
   ASSERT_EQ(wait_for_campaign(port, std::stoll(id), {"done"})["status"], "done");
   const std::string hash =
       request(port, "GET", "/api/campaigns/" + id + "/runs").json_body()["runs"][0]["run_hash"];
+  const auto calibrated = post_json(port, "/api/calibrations", linear_calibration("doc"));
+  ASSERT_EQ(calibrated.status, 201) << calibrated.body;
+  const auto cal_id = std::to_string(calibrated.json_body()["id"].get<std::int64_t>());
+  ASSERT_EQ(wait_for_calibration(port, std::stoll(cal_id), {"done"})["status"], "done");
 
   const auto doc = request(port, "GET", "/api/openapi.json").json_body();
   ASSERT_TRUE(doc.is_object());
@@ -852,6 +921,9 @@ TEST_F(ApiTest, OpenApiDocumentMatchesTheRoutes) {
       {"/api/campaigns/{id}/sensitivity", {"get"}},
       {"/api/campaigns/{id}/results.csv", {"get"}},
       {"/api/runs/{hash}", {"get"}},
+      {"/api/calibrations", {"get", "post"}},
+      {"/api/calibrations/{id}", {"get"}},
+      {"/api/calibrations/{id}/cancel", {"post"}},
   };
   std::map<std::string, std::set<std::string>> documented;
   for (auto it = doc["paths"].begin(); it != doc["paths"].end(); ++it)
@@ -861,7 +933,8 @@ TEST_F(ApiTest, OpenApiDocumentMatchesTheRoutes) {
   // Every documented operation answers (not 404/405); every other method is 405.
   for (const auto& [templ, methods] : served) {
     std::string path = templ;
-    if (auto p = path.find("{id}"); p != std::string::npos) path.replace(p, 4, id);
+    if (auto p = path.find("{id}"); p != std::string::npos)
+      path.replace(p, 4, templ.rfind("/api/calibrations", 0) == 0 ? cal_id : id);
     if (auto p = path.find("{hash}"); p != std::string::npos) path.replace(p, 6, hash);
     for (const std::string m : {"get", "post", "put", "delete", "patch"}) {
       std::string upper = m;
@@ -955,4 +1028,355 @@ TEST_F(ApiTest, CancelStopsACampaignAndRestartResumesAnother) {
   EXPECT_GE(relaunched, 1) << runs.dump();
   // The cancelled one stays cancelled.
   EXPECT_EQ(request(server.port(), "GET", "/api/campaigns/1").json_body()["status"], "cancelled");
+}
+
+TEST_F(ApiTest, FunctionCalibrationFromSubmissionToResult) {
+  ServerProcess server(db());
+  ASSERT_GT(server.port(), 0) << server.log();
+  const int port = server.port();
+  EXPECT_EQ(request(port, "GET", "/api/calibrations").json_body(), json::array());
+
+  const auto created = post_json(port, "/api/calibrations", linear_calibration("linear"));
+  ASSERT_EQ(created.status, 201) << created.body;
+  const json cj = created.json_body();
+  const auto id = cj["id"].get<std::int64_t>();
+  EXPECT_EQ(created.headers.at("location"), "/api/calibrations/" + std::to_string(id));
+  EXPECT_EQ(cj["created"], true);
+  EXPECT_EQ(cj["name"], "linear");
+  EXPECT_TRUE(cj["status"] == "queued" || cj["status"] == "running" || cj["status"] == "done")
+      << cj.dump();
+  // The same file again: the same calibration, nothing new stored.
+  const auto again = post_json(port, "/api/calibrations", linear_calibration("linear"));
+  ASSERT_EQ(again.status, 200) << again.body;
+  EXPECT_EQ(again.json_body()["id"], id);
+  EXPECT_EQ(again.json_body()["created"], false);
+
+  const json c = wait_for_calibration(port, id, {"done", "failed", "cancelled"});
+  ASSERT_EQ(c["status"], "done") << c.dump();
+  // Gauss-Newton on a linear model, no noise, as many targets as parameters (dof 0, unscaled):
+  // cov = sigma^2 (A^T A)^-1 with A = [[1, 2], [3, -1]], A^T A = [[10, -1], [-1, 5]], det 49.
+  const double std1 = kLinearSigma * std::sqrt(5.0 / 49.0);
+  const double std2 = kLinearSigma * std::sqrt(10.0 / 49.0);
+  const double u1 = c["uncertainty"]["x1"].get<double>(), u2 = c["uncertainty"]["x2"].get<double>();
+  EXPECT_NEAR(u1, std1, 0.02 * std1);
+  EXPECT_NEAR(u2, std2, 0.02 * std2);
+  const double b1 = c["best"]["x1"].get<double>(), b2 = c["best"]["x2"].get<double>();
+  EXPECT_LT(std::fabs(b1 - 0.3), u1) << c["best"].dump();
+  EXPECT_LT(std::fabs(b2 - 0.7), u2) << c["best"].dump();
+  EXPECT_EQ(c["identifiable"], json({{"x1", true}, {"x2", true}}));
+  // Residuals: fitted - target, well inside sigma at the solution.
+  EXPECT_LT(std::fabs(c["residuals"]["A"].get<double>()), 0.1 * kLinearSigma);
+  EXPECT_LT(std::fabs(c["residuals"]["B"].get<double>()), 0.1 * kLinearSigma);
+  EXPECT_NEAR(c["residuals"]["A"].get<double>(), b1 + 2 * b2 - 1.7, 1e-9);
+  EXPECT_NEAR(c["residuals"]["B"].get<double>(), 3 * b1 - b2 - 0.2, 1e-9);
+  // What the dashboard draws against: free parameters with bounds, targets.
+  ASSERT_EQ(c["free"].size(), 2u);
+  EXPECT_EQ(c["free"][0]["name"], "x1");
+  EXPECT_EQ(c["free"][1]["bounds"], json({0.0, 1.0}));
+  EXPECT_EQ(c["targets"][1]["name"], "B");
+  EXPECT_FALSE(c["result"].contains("history"));
+
+  // The history: every evaluation with its parameters and a misfit that is the closed form's.
+  const json& h = c["history"];
+  ASSERT_EQ(h.size(), c["result"]["evaluations"].get<std::size_t>());
+  EXPECT_EQ(c["evaluations"], h.size());
+  ASSERT_GT(h.size(), 4u);
+  double best_misfit = 1e300;
+  std::set<std::string> phases;
+  for (std::size_t i = 0; i < h.size(); ++i) {
+    const auto& e = h[i];
+    EXPECT_EQ(e["seq"].get<std::size_t>(), i);
+    phases.insert(e["phase"].get<std::string>());
+    const double x1 = e["params"]["x1"], x2 = e["params"]["x2"];
+    EXPECT_GE(x1, 0.0);
+    EXPECT_LE(x1, 1.0);
+    const double ra = (x1 + 2 * x2 - 1.7) / kLinearSigma, rb = (3 * x1 - x2 - 0.2) / kLinearSigma;
+    const double misfit = ra * ra + rb * rb;
+    EXPECT_NEAR(e["misfit"].get<double>(), misfit, 1e-9 * (1 + misfit)) << e.dump();
+    EXPECT_NEAR(e["outputs"]["A"].get<double>(), x1 + 2 * x2, 1e-12);
+    best_misfit = std::min(best_misfit, misfit);
+  }
+  EXPECT_EQ(h[0]["params"], json({{"x1", 0.8}, {"x2", 0.2}}));  // the fit starts at `start`
+  EXPECT_TRUE(phases.count("fit") && phases.count("sensitivity") && phases.count("replicate"));
+  EXPECT_NEAR(c["best_misfit"].get<double>(), best_misfit, 1e-9 * (1 + best_misfit));
+
+  // The list: one calibration, without the result; its runs sit in a campaign of their own.
+  const json list = request(port, "GET", "/api/calibrations").json_body();
+  ASSERT_EQ(list.size(), 1u);
+  EXPECT_EQ(list[0]["id"], id);
+  EXPECT_EQ(list[0]["status"], "done");
+  EXPECT_FALSE(list[0].contains("result"));
+  const auto campaign = c["campaign_id"].get<std::int64_t>();
+  const json camp = request(port, "GET", "/api/campaigns/" + std::to_string(campaign)).json_body();
+  EXPECT_EQ(camp["status"], "done") << camp.dump();
+  EXPECT_EQ(camp["failed"], 0);
+  // A finished calibration cannot be cancelled.
+  const auto late = request(port, "POST", "/api/calibrations/" + std::to_string(id) + "/cancel");
+  EXPECT_EQ(late.status, 409) << late.body;
+  EXPECT_EQ(late.json_body()["error"]["code"], "conflict");
+  const auto health = request(port, "GET", "/api/health").json_body();
+  EXPECT_TRUE(health.contains("active_calibration"));
+}
+
+TEST_F(ApiTest, BadCalibrationsAreRefusedAndChangeNothing) {
+  ServerProcess server(db());
+  ASSERT_GT(server.port(), 0) << server.log();
+  const int port = server.port();
+  struct Case {
+    std::string what;
+    std::function<void(json&)> edit;
+    std::string field;     // the JSON path the error must name
+    std::string mentions;  // and a word of its message
+  };
+  const std::vector<Case> cases = {
+      {"unknown top-level field", [](json& j) { j["colour"] = "red"; }, "colour", "unknown"},
+      {"unknown field in a target", [](json& j) { j["targets"][0]["sigm"] = 1; }, "targets[0].sigm",
+       "unknown"},
+      {"bounds reversed",
+       [](json& j) {
+         j["free"][0]["bounds"] = {1.0, 0.0};
+       },
+       "free[0].bounds", "lo < hi"},
+      {"start outside the bounds", [](json& j) { j["free"][1]["start"] = 2.0; }, "free[1].start",
+       "within bounds"},
+      {"negative sigma", [](json& j) { j["targets"][1]["sigma"] = -1; }, "targets[1].sigma", "0"},
+      {"neither sigma nor weight", [](json& j) { j["targets"][0].erase("sigma"); }, "targets[0]",
+       "sigma"},
+      {"a parameter no scene has", [](json& j) { j["free"][0]["param"] = "x9"; }, "free[0].param",
+       "x9"},
+      {"levels instead of bounds",
+       [](json& j) {
+         j["free"][0].erase("bounds");
+         j["free"][0]["levels"] = {0.1, 0.2};
+       },
+       "free[0].levels", "bounds"},
+      {"unknown algorithm", [](json& j) { j["method"]["algorithm"] = "newton"; },
+       "method.algorithm", "newton"},
+      {"no targets", [](json& j) { j["targets"] = json::array(); }, "targets", "1 to 64"},
+      {"no method", [](json& j) { j.erase("method"); }, "method", ""},
+      {"empty name", [](json& j) { j["name"] = ""; }, "name", "non-empty"},
+      {"a surrogate on a campaign that does not exist",
+       [](json& j) {
+         j["method"] = {{"type", "surrogate"}, {"surrogate", {{"campaign_id", 99}}}};
+       },
+       "method.surrogate.campaign_id", "99"},
+  };
+  for (const auto& c : cases) {
+    json body = linear_calibration("bad");
+    c.edit(body);
+    const auto r = post_json(port, "/api/calibrations", body);
+    EXPECT_EQ(r.status, 422) << c.what << ": " << r.body;
+    const json e = r.json_body();
+    ASSERT_TRUE(e.is_object() && e.contains("error")) << c.what << ": " << r.body;
+    EXPECT_EQ(e["error"]["code"], "invalid_calibration") << c.what;
+    EXPECT_EQ(e["error"]["field"], c.field) << c.what << ": " << r.body;
+    const std::string msg = e["error"]["message"];
+    EXPECT_NE(msg.find(c.field), std::string::npos) << c.what << ": " << msg;
+    EXPECT_NE(msg.find(c.mentions), std::string::npos) << c.what << ": " << msg;
+  }
+  // Bodies that are not calibration files at all.
+  EXPECT_EQ(post_json(port, "/api/calibrations", json::array({1})).status, 422);
+  EXPECT_EQ(request(port, "POST", "/api/calibrations", "{\"name\": ", kJson).status, 400);
+  EXPECT_EQ(request(port, "POST", "/api/calibrations", "").status, 415);
+  EXPECT_EQ(post_json(port, "/api/calibrations", linear_calibration("x"),
+                      {{"Content-Type", "text/plain"}})
+                .status,
+            415);
+  EXPECT_EQ(post_json(port, "/api/calibrations?x=1", linear_calibration("x")).status, 400);
+  // Nothing was stored.
+  EXPECT_EQ(request(port, "GET", "/api/calibrations").json_body(), json::array());
+  EXPECT_EQ(count_rows(db(), "SELECT count(*) FROM calibrations"), 0);
+  EXPECT_EQ(count_rows(db(), "SELECT count(*) FROM campaigns"), 0);
+
+  // Unknown or malformed ids.
+  for (const std::string path : {"/api/calibrations/99", "/api/calibrations/99/cancel"}) {
+    const auto r = request(port, path.find("cancel") != std::string::npos ? "POST" : "GET", path);
+    EXPECT_EQ(r.status, 404) << path << ": " << r.body;
+    EXPECT_EQ(r.json_body()["error"]["code"], "not_found") << path;
+    EXPECT_EQ(r.json_body()["error"]["field"], "id") << path;
+  }
+  const auto bad_id = request(port, "GET", "/api/calibrations/abc");
+  EXPECT_EQ(bad_id.status, 400);
+  EXPECT_NE(bad_id.json_body()["error"]["message"].get<std::string>().find("calibration id"),
+            std::string::npos);
+  EXPECT_EQ(request(port, "GET", "/api/calibrations/1/best").status, 404);
+  EXPECT_EQ(request(port, "DELETE", "/api/calibrations").status, 405);
+  EXPECT_EQ(request(port, "GET", "/api/calibrations?verbose=1").status, 400);
+
+  // A metric no run reports is only known once the first run is back: the calibration is
+  // accepted, then fails naming the target and the metrics the scene does report.
+  json unknown = linear_calibration("unknown-metric");
+  unknown["targets"][0]["metric"] = "nope";
+  const auto r = post_json(port, "/api/calibrations", unknown);
+  ASSERT_EQ(r.status, 201) << r.body;
+  const json f = wait_for_calibration(port, r.json_body()["id"], {"failed", "done"});
+  EXPECT_EQ(f["status"], "failed");
+  const std::string reason = f["reason"];
+  EXPECT_NE(reason.find("targets[0].metric"), std::string::npos) << reason;
+  EXPECT_NE(reason.find("'nope'"), std::string::npos) << reason;
+  EXPECT_NE(reason.find("y"), std::string::npos) << reason;
+}
+
+TEST_F(ApiTest, CancelStopsARunningCalibration) {
+  ServerProcess server(db(), {"--workers", "1"});
+  ASSERT_GT(server.port(), 0) << server.log();
+  const int port = server.port();
+  const auto created =
+      post_json(port, "/api/calibrations", packing_calibration("to-cancel", 21, 20));
+  ASSERT_EQ(created.status, 201) << created.body;
+  const auto id = created.json_body()["id"].get<std::int64_t>();
+  const json running = wait_for_calibration(port, id, {"running"});
+  ASSERT_EQ(running["status"], "running");
+  const auto campaign = running["campaign_id"].get<std::int64_t>();
+  // Its first run is in flight.
+  json camp;
+  for (int i = 0; i < 400; ++i) {
+    camp = request(port, "GET", "/api/campaigns/" + std::to_string(campaign)).json_body();
+    if (camp.value("running", 0) > 0) break;
+    std::this_thread::sleep_for(25ms);
+  }
+  ASSERT_GT(camp.value("running", 0), 0) << camp.dump();
+
+  const auto c = request(port, "POST", "/api/calibrations/" + std::to_string(id) + "/cancel");
+  ASSERT_EQ(c.status, 200) << c.body;
+  EXPECT_EQ(c.json_body()["status"], "cancelled");
+  EXPECT_EQ(request(port, "POST", "/api/calibrations/" + std::to_string(id) + "/cancel").status,
+            409);
+  // The worker is stopped, nothing is left to run, and the fit does not come back to life.
+  for (int i = 0; i < 200; ++i) {
+    camp = request(port, "GET", "/api/campaigns/" + std::to_string(campaign)).json_body();
+    if (camp["running"] == 0 && camp["queued"] == 0) break;
+    std::this_thread::sleep_for(50ms);
+  }
+  EXPECT_EQ(camp["status"], "cancelled") << camp.dump();
+  EXPECT_EQ(camp["running"], 0) << camp.dump();
+  EXPECT_EQ(camp["queued"], 0) << camp.dump();
+  std::this_thread::sleep_for(500ms);
+  const json after = request(port, "GET", "/api/calibrations/" + std::to_string(id)).json_body();
+  EXPECT_EQ(after["status"], "cancelled") << after.dump();
+  EXPECT_TRUE(after["best"].is_null());
+  EXPECT_EQ(after["active"], false);
+}
+
+TEST_F(ApiTest, SigtermStopsACalibrationAndARestartResumesIt) {
+  std::int64_t id = 0;
+  json before;
+  {
+    ServerProcess server(db(), {"--workers", "1"});
+    ASSERT_GT(server.port(), 0) << server.log();
+    const int port = server.port();
+    const auto created =
+        post_json(port, "/api/calibrations", packing_calibration("to-resume", 22, 4));
+    ASSERT_EQ(created.status, 201) << created.body;
+    id = created.json_body()["id"].get<std::int64_t>();
+    // Stop it after its first evaluation, while a later run is in flight.
+    const auto deadline = std::chrono::steady_clock::now() + 120s;
+    while (std::chrono::steady_clock::now() < deadline) {
+      before = request(port, "GET", "/api/calibrations/" + std::to_string(id)).json_body();
+      if (before.value("evaluations", 0) >= 1 || before.value("status", "") == "done") break;
+      std::this_thread::sleep_for(50ms);
+    }
+    ASSERT_EQ(before["status"], "running") << before.dump();
+    ASSERT_GE(before["evaluations"].get<int>(), 1) << before.dump();
+    EXPECT_EQ(server.stop(SIGTERM), 0) << server.log();
+  }
+  // Stopped cleanly: queued again with a reason that says so, no run left running.
+  {
+    ss::db::Connection conn(db());
+    auto st = conn.prepare("SELECT status, reason FROM calibrations WHERE id = ?");
+    st.bind(1, id);
+    ASSERT_TRUE(st.step());
+    EXPECT_EQ(st.text_at(0), "queued");
+    EXPECT_NE(st.text_at(1).find("resumes when the service starts again"), std::string::npos)
+        << st.text_at(1);
+  }
+  EXPECT_EQ(count_rows(db(), "SELECT count(*) FROM runs WHERE status = 'running'"), 0);
+  const auto stored =
+      count_rows(db(), "SELECT count(*) FROM calibration_evaluations WHERE calibration_id = " +
+                           std::to_string(id));
+  EXPECT_GE(stored, 1);
+  // The runs that were done before the stop, with their attempts and end times.
+  auto done_runs = [&] {
+    std::map<std::string, std::pair<std::int64_t, double>> out;
+    ss::db::Connection conn(db());
+    auto st = conn.prepare("SELECT hash, attempts, ended_at FROM runs WHERE status = 'done'");
+    while (st.step()) out[st.text_at(0)] = {st.int64_at(1), st.double_at(2)};
+    return out;
+  };
+  const auto done_before = done_runs();
+  EXPECT_GE(done_before.size(), 1u);
+
+  ServerProcess server(db(), {"--workers", "1"});
+  ASSERT_GT(server.port(), 0) << server.log();
+  const json c = wait_for_calibration(server.port(), id, {"done", "failed", "cancelled"}, 240s);
+  ASSERT_EQ(c["status"], "done") << c.dump();
+  // The stored evaluations were replayed, not recomputed: same points first, and every run
+  // that was done before the stop ran once.
+  for (std::int64_t i = 0; i < stored; ++i)
+    EXPECT_EQ(c["history"][i]["params"], before["history"][i]["params"]) << i;
+  const auto done_after = done_runs();
+  EXPECT_GT(done_after.size(), done_before.size());
+  for (const auto& [hash, run] : done_before) {
+    ASSERT_TRUE(done_after.count(hash)) << hash;
+    EXPECT_EQ(done_after.at(hash), run) << "run " << hash << " ran again";
+  }
+  EXPECT_EQ(count_rows(db(), "SELECT count(*) FROM events WHERE kind = 'calibration_stopped'"), 1);
+  EXPECT_EQ(count_rows(db(), "SELECT count(*) FROM events WHERE kind = 'calibration_resumed'"), 1);
+  EXPECT_TRUE(c["uncertainty"]["restitution@po/po"].is_number() ||
+              c["identifiable"]["restitution@po/po"] == false);
+}
+
+TEST_F(ApiTest, DemCalibrationRecoversRestitutionFromAMeasuredRebound) {
+  // The measurement: the simulator's rebound coefficient of a particle dropped on a plate at a
+  // known restitution (0.45), taken from a one-point campaign; the fit starts at 0.8.
+  ServerProcess server(db());
+  ASSERT_GT(server.port(), 0) << server.log();
+  const int port = server.port();
+  const json collision = {{"preset", "collision"},
+                          {"overrides", {{"target", "plate"}, {"radii_um", {10.0}}}}};
+  const double e_true = 0.45;
+  const json truth = {
+      {"name", "truth"},
+      {"base", collision},
+      {"factors", {{{"param", "restitution"}, {"contact", "po/pl"}, {"levels", {e_true}}}}},
+      {"design", {{"type", "full_factorial"}}},
+      {"metrics", {"restitution_measured"}}};
+  const auto t = post_json(port, "/api/campaigns", truth);
+  ASSERT_EQ(t.status, 201) << t.body;
+  const auto tid = t.json_body()["id"].get<std::int64_t>();
+  ASSERT_EQ(wait_for_campaign(port, tid, {"done", "failed"})["status"], "done");
+  const json runs =
+      request(port, "GET", "/api/campaigns/" + std::to_string(tid) + "/runs").json_body();
+  ASSERT_EQ(runs["runs"].size(), 1u) << runs.dump();
+  const double measured = runs["runs"][0]["metrics"]["restitution_measured"];
+  ASSERT_GT(measured, 0.2);
+  ASSERT_LT(measured, 0.9);
+
+  // restitution@po/pl from the rebound; rolling_friction@po/po acts in no particle-plate
+  // collision: the targets cannot determine it.
+  const json file = {
+      {"name", "rebound"},
+      {"base", collision},
+      {"free",
+       {{{"param", "restitution"}, {"contact", "po/pl"}, {"bounds", {0.2, 0.9}}, {"start", 0.8}},
+        {{"param", "rolling_friction"}, {"contact", "po/po"}, {"bounds", {0.0, 0.2}}}}},
+      {"targets", {{{"metric", "restitution_measured"}, {"value", measured}, {"sigma", 0.005}}}},
+      {"method", {{"type", "direct"}, {"algorithm", "bobyqa"}, {"max_evaluations", 30}}},
+      {"analysis", {{"replicates", 1}}}};
+  const auto created = post_json(port, "/api/calibrations", file);
+  ASSERT_EQ(created.status, 201) << created.body;
+  const json c =
+      wait_for_calibration(port, created.json_body()["id"], {"done", "failed", "cancelled"}, 240s);
+  ASSERT_EQ(c["status"], "done") << c.dump();
+  const double best = c["best"]["restitution@po/pl"], sd = c["uncertainty"]["restitution@po/pl"];
+  EXPECT_GT(sd, 0.0);
+  EXPECT_LT(sd, 0.05);
+  EXPECT_LT(std::fabs(best - e_true), std::max(3 * sd, 1e-3)) << c["result"].dump();
+  EXPECT_EQ(c["identifiable"]["restitution@po/pl"], true);
+  EXPECT_EQ(c["identifiable"]["rolling_friction@po/po"], false);
+  EXPECT_TRUE(c["uncertainty"]["rolling_friction@po/po"].is_null());
+  EXPECT_LT(
+      std::fabs(
+          c["result"]["targets"]["restitution_measured"]["normalised_residual"].get<double>()),
+      1.0);
 }

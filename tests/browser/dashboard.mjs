@@ -1,8 +1,10 @@
 // Browser test of the dashboard: Debian's chromium, driven headless by playwright-core, against
 // `spreadsense serve --demo` on a free loopback port with a fresh database. Checks that every
 // progress bar reaches 100 %, that each plot has the number of traces the API's data calls for,
-// that plots without data say so, that a campaign can be submitted through the form, and that
-// the console stays free of errors. Screenshots go to SS_SCREENSHOTS (build/screenshots).
+// that plots without data say so, that a campaign can be submitted through the form, that a
+// calibration submitted through its form gets its misfit, parameter-trace, residual and
+// uncertainty plots with one point per evaluation (parameter, target), and that the console
+// stays free of errors. Screenshots go to SS_SCREENSHOTS (build/screenshots).
 //
 // usage: node dashboard.mjs SPREADSENSE_BINARY SOURCE_DIR SCREENSHOT_DIR
 import { spawn } from 'node:child_process';
@@ -183,6 +185,62 @@ try {
   // The CSV link works from the page's origin.
   const csv = await page.evaluate(async (id) => (await fetch(`api/campaigns/${id}/results.csv`)).text(), formId);
   check(csv.startsWith('point_index,replicate_kind,replicate_index,run_hash,status,'), 'results.csv downloads from the dashboard');
+
+  // Calibrations: the form's example (two linear function scenes, instant runs), submitted
+  // through the page, then its plots against the API's history and result.
+  await page.goto(`${base}#/calibrations`);
+  await page.waitForSelector('body[data-ready="calibrations"]');
+  await page.click('form[aria-label="submit a calibration"] button[type=submit]');
+  await page.waitForSelector('body[data-ready^="calibration:"]');
+  const calId = Number(new URL(page.url()).hash.split('/')[2]);
+  await page.waitForSelector(`body[data-ready^="calibration:${calId}:done:"]`, { timeout: 120000 });
+  const cal = await api(`api/calibrations/${calId}`);
+  check(cal.status === 'done', `calibration ${calId} is done (${cal.status} ${cal.reason})`);
+  const n = cal.history.length;
+  check(n > 4 && n === cal.result.evaluations, `calibration ${calId}: ${n} evaluations in its history`);
+  const figs = await page.evaluate(() => Object.fromEntries([...document.querySelectorAll('[data-plot]')].map((e) => [e.dataset.plot, {
+    empty: e.dataset.empty === 'true',
+    traces: e.data ? e.data.map((t) => ({ type: t.type, x: t.x ? t.x.length : 0, y: t.y ? t.y.length : 0, ys: t.y ? [...t.y] : [], xs: t.x ? [...t.x] : [] })) : [],
+    shapes: e.layout && e.layout.shapes ? e.layout.shapes.map((sh) => [sh.type, sh.y0, sh.y1]) : [],
+  }])));
+  const misfit = figs['calib-misfit'];
+  check(misfit && misfit.traces.length === 2 && misfit.traces[0].x === n && misfit.traces[1].x === n,
+    `misfit plot: evaluations and best so far, ${n} points each (got ${JSON.stringify(misfit && misfit.traces.map((t) => t.x))})`);
+  if (misfit) {
+    const want = cal.history.map((e) => e.misfit);
+    check(misfit.traces[0].ys.every((v, i) => v === want[i]), 'misfit plot: the values are the history\'s misfits');
+    const running = misfit.traces[1].ys;
+    check(running.every((v, i) => i === 0 || v <= running[i - 1]), 'misfit plot: best so far never rises');
+    check(Math.abs(running[n - 1] - cal.best_misfit) <= 1e-12 * (1 + cal.best_misfit), 'misfit plot: best so far ends at the best misfit');
+  }
+  for (const f of cal.free) {
+    const fig = figs[`calib-param:${f.name}`];
+    check(fig && fig.traces.length === 1 && fig.traces[0].x === n, `parameter trace ${f.name}: ${n} points (got ${fig && fig.traces.map((t) => t.x)})`);
+    if (!fig) continue;
+    check(fig.traces[0].ys.every((v, i) => v === cal.history[i].params[f.name]), `parameter trace ${f.name}: the history's values`);
+    const lines = fig.shapes.filter((sh) => sh[0] === 'line').map((sh) => sh[1]);
+    check(lines.includes(f.bounds[0]) && lines.includes(f.bounds[1]), `parameter trace ${f.name}: bounds ${f.bounds} drawn`);
+    const band = fig.shapes.find((sh) => sh[0] === 'rect');
+    const b = cal.best[f.name], sd = cal.uncertainty[f.name];
+    check(band && Math.abs(band[1] - (b - sd)) < 1e-12 && Math.abs(band[2] - (b + sd)) < 1e-12, `parameter trace ${f.name}: best ± std band`);
+  }
+  check(Object.keys(figs).filter((k) => k.startsWith('calib-param:')).length === cal.free.length, `one parameter trace per free parameter (${cal.free.length})`);
+  const res = figs['calib-residuals'];
+  const targetNames = Object.keys(cal.result.targets);
+  check(res && res.traces.length === 1 && res.traces[0].type === 'bar' && res.traces[0].y === targetNames.length,
+    `residual bars: one per target (${targetNames.length})`);
+  if (res) check(res.traces[0].ys.every((v, i) => v === cal.result.targets[targetNames[i]].normalised_residual), 'residual bars: the normalised residuals');
+  const unc = figs['calib-uncertainty'];
+  check(unc && unc.traces.length === 1 && unc.traces[0].x === cal.free.length, `uncertainty plot: one point per free parameter (${cal.free.length})`);
+  const verdicts = await page.locator('table[aria-label=parameters] .verdict').allInnerTexts();
+  check(verdicts.length === cal.free.length && verdicts.every((v, i) => v === (cal.identifiable[cal.free[i].name] ? 'identifiable' : 'NOT identifiable')),
+    `the identifiable verdicts are shown (${verdicts.join(', ')})`);
+  await page.screenshot({ path: join(shotDir, `calibration-${calId}.png`), fullPage: true });
+  await page.goto(`${base}#/calibrations`);
+  await page.waitForSelector('body[data-ready="calibrations"]');
+  const calRows = await page.locator('table[aria-label=calibrations] tbody tr').count();
+  check(calRows === 1, `the calibrations page lists 1 calibration (got ${calRows})`);
+  await page.screenshot({ path: join(shotDir, 'calibrations.png'), fullPage: true });
 } catch (e) {
   failures += 1;
   console.log(`FAIL ${e.stack || e}`);
