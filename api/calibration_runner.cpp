@@ -86,7 +86,17 @@ void CalibrationRunner::loop() {
       wait(options_.idle_check_s);
       continue;
     }
+    const StoreTurn::Hold turn(options_.turn);  // one scheduler on the store at a time
+    if (stop_.load()) break;
     const std::int64_t id = next->id;
+    try {
+      // Cancelled while it waited for its turn: nothing to do.
+      next = store->get_calibration(id);
+      if (!next || !unfinished(next->status)) continue;
+    } catch (const std::exception& e) {
+      std::cerr << "spreadsense serve: calibrations: " << e.what() << "\n";
+      continue;
+    }
     active_.store(id);
     try {
       calibration::CalibrationSpec spec;

@@ -3,8 +3,8 @@
 // calibrations (queued or running) one after another, oldest first, through
 // calibration::run_calibration (its runs go through a Scheduler on a LocalExecutor of `workers`
 // processes, in the calibration's own campaign), and sleeps until the API submits another. It
-// runs beside the CampaignRunner, so a long campaign does not hold a calibration up (each has
-// its own `workers` processes).
+// takes turns with the CampaignRunner (api/store_turn.hpp): a calibration starts when the
+// campaign in progress has ended, and the next campaign waits for the calibration.
 //
 // Stopping (SIGTERM of the service) stops the fit at its current batch: in-flight runs go back
 // to the queue and the calibration to `queued`, with a reason saying so. The next service start
@@ -18,6 +18,8 @@
 #include <string>
 #include <thread>
 
+#include "api/store_turn.hpp"
+
 namespace ss::api {
 
 struct CalibrationRunnerOptions {
@@ -28,6 +30,7 @@ struct CalibrationRunnerOptions {
   // Claims no run before this is true: the CampaignRunner's start-up requeue of interrupted
   // runs must not requeue runs this runner has just started. Empty: start at once.
   std::function<bool()> may_start;
+  StoreTurn* turn = nullptr;  // taken for each calibration, shared with the campaigns
 };
 
 class CalibrationRunner {

@@ -85,6 +85,7 @@ void CampaignRunner::loop() {
       woken_ = false;
       continue;
     }
+    const StoreTurn::Hold turn(options_.turn);  // one scheduler on the store at a time
     active_.store(next->id);
     try {
       // The spec was validated when it was stored; its limits set the scheduler's.

@@ -13,6 +13,8 @@
 #include <string>
 #include <thread>
 
+#include "api/store_turn.hpp"
+
 namespace ss::api {
 
 struct RunnerOptions {
@@ -20,6 +22,7 @@ struct RunnerOptions {
   std::string worker_binary;  // the spreadsense binary
   std::size_t workers = 0;    // 0: the number of cores
   double idle_check_s = 2.0;  // how often an idle runner looks in the store anyway
+  StoreTurn* turn = nullptr;  // taken for each campaign, shared with the calibrations
 };
 
 class CampaignRunner {

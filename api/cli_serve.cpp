@@ -218,10 +218,11 @@ int cmd_serve(const std::vector<std::string>& args) {
   try {
     db::Store store(o.db);
     DatabaseLock lock(o.db);
-    api::CampaignRunner runner({o.db, self_binary(), o.workers, 2.0});
+    api::StoreTurn turn;  // campaigns and calibrations take turns on the store
+    api::CampaignRunner runner({o.db, self_binary(), o.workers, 2.0, &turn});
     // Calibrations run beside the campaigns (api/calibration_runner.hpp).
     api::CalibrationRunner calibrations(
-        {o.db, self_binary(), o.workers, 2.0, [&runner] { return runner.started(); }});
+        {o.db, self_binary(), o.workers, 2.0, [&runner] { return runner.started(); }, &turn});
     api::RunnerControl control{[&runner] { runner.wake(); },
                                [&runner] { return runner.active_campaign(); },
                                [&calibrations] { calibrations.wake(); },

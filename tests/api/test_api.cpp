@@ -1380,3 +1380,50 @@ TEST_F(ApiTest, DemCalibrationRecoversRestitutionFromAMeasuredRebound) {
           c["result"]["targets"]["restitution_measured"]["normalised_residual"].get<double>()),
       1.0);
 }
+
+TEST_F(ApiTest, CampaignsAndCalibrationsTakeTurnsOnTheStore) {
+  // One scheduler on the store at a time: a calibration submitted while a campaign runs waits
+  // for it, then runs; the campaign's runs are not disturbed.
+  ServerProcess server(db(), {"--workers", "1"});
+  ASSERT_GT(server.port(), 0) << server.log();
+  const int port = server.port();
+  const json packing = {
+      {"name", "first"},
+      {"base", {{"preset", "packing"}, {"overrides", {{"seed", 31}, {"settle_time_s", 0.004}}}}},
+      {"factors", {{{"param", "restitution"}, {"contact", "po/po"}, {"levels", {0.3, 0.4}}}}},
+      {"design", {{"type", "oat"}}},
+      {"limits", {{"run_timeout_s", 300}}}};
+  const auto a = post_json(port, "/api/campaigns", packing);
+  ASSERT_EQ(a.status, 201) << a.body;
+  const auto aid = a.json_body()["id"].get<std::int64_t>();
+  ASSERT_EQ(wait_for_campaign(port, aid, {"running", "done"})["status"], "running");
+  const auto c = post_json(port, "/api/calibrations", linear_calibration("second"));
+  ASSERT_EQ(c.status, 201) << c.body;
+  const auto cid = c.json_body()["id"].get<std::int64_t>();
+  std::this_thread::sleep_for(300ms);
+  const json waiting = request(port, "GET", "/api/calibrations/" + std::to_string(cid)).json_body();
+  const json camp = request(port, "GET", "/api/campaigns/" + std::to_string(aid)).json_body();
+  if (camp["status"] == "running") {
+    EXPECT_EQ(waiting["status"], "queued") << waiting.dump();
+    EXPECT_EQ(waiting["evaluations"], 0);
+  }
+  const json done = wait_for_calibration(port, cid, {"done", "failed", "cancelled"});
+  EXPECT_EQ(done["status"], "done") << done.dump();
+  const json first = wait_for_campaign(port, aid, {"done", "failed"});
+  EXPECT_EQ(first["status"], "done");
+  EXPECT_EQ(first["done"], first["total"]);
+  // The calibration's first run started after the campaign's last run ended.
+  const auto events = [&] {
+    ss::db::Connection conn(db());
+    auto st = conn.prepare(
+        "SELECT (SELECT max(ended_at) FROM runs r JOIN campaign_runs l ON l.run_hash = r.hash "
+        "WHERE l.campaign_id = ?), (SELECT min(started_at) FROM runs r JOIN campaign_runs l ON "
+        "l.run_hash = r.hash WHERE l.campaign_id = ?)");
+    st.bind(1, aid);
+    st.bind(2, done["campaign_id"].get<std::int64_t>());
+    st.step();
+    return std::pair<double, double>{st.double_at(0), st.double_at(1)};
+  }();
+  EXPECT_LE(events.first, events.second) << "the calibration's first run started before the "
+                                            "campaign's last run ended";
+}

@@ -120,8 +120,16 @@ TEST(CalibrationRuns, RecoversTwoLinearParametersWithinTheirUncertainty) {
   EXPECT_DOUBLE_EQ(c["result"]["best"]["x1"].get<double>(), r.best[0]);
   EXPECT_EQ(list_calibrations_json(store).size(), 1u);
   // Each distinct point ran once per scene: cached repeats add no run.
-  const auto progress = store.campaign_progress(*store.get_calibration(f.id)->campaign_id);
+  const auto campaign_id = *store.get_calibration(f.id)->campaign_id;
+  const auto progress = store.campaign_progress(campaign_id);
   EXPECT_EQ(progress.failed, 0);
+  // Its campaign says whose runs it holds (a campaign scheduler leaves it alone); others do not.
+  EXPECT_EQ(calibration_of_campaign(*store.get_campaign(campaign_id)), f.id);
+  db::Campaign plain;
+  plain.spec_json = R"({"name": "x", "design": {"type": "oat"}})";
+  EXPECT_FALSE(calibration_of_campaign(plain));
+  plain.spec_json = "not json";
+  EXPECT_FALSE(calibration_of_campaign(plain));
   EXPECT_LE(progress.total, static_cast<std::int64_t>(2 * r.history.size()));
 }
 
