@@ -352,15 +352,16 @@ async function runPage(hash) {
 
 // ---------------------------------------------------------------- calibrations page
 
-// Targets produced at x = (0.3, 0.7) by two linear functions: the fit recovers them in a second.
+// Targets produced at x1 = 0.3, x2 = 0.7 by two linear functions that do not depend on x3: the
+// fit recovers x1 and x2 in a second and reports x3 as not identifiable.
 function exampleCalibration() {
-  // x1, x2 are set by the fit; a non-integer placeholder keeps them continuous (JSON has no 0.0).
-  const scene = (c) => ({ kind: 'function', name: 'linear', coefficients: c, noise_std: 0, seed: 1, replicate: 0, x1: 0.5, x2: 0.5 });
+  // The fit sets x1..x3; a non-integer placeholder keeps them continuous (JSON has no 0.0).
+  const scene = (c) => ({ kind: 'function', name: 'linear', coefficients: c, noise_std: 0, seed: 1, replicate: 0, x1: 0.5, x2: 0.5, x3: 0.5 });
   return {
     name: `linear-${new Date().toISOString().slice(11, 19).replaceAll(':', '')}`,
-    free: [{ param: 'x1', bounds: [0, 1], start: 0.8 }, { param: 'x2', bounds: [0, 1], start: 0.2 }],
-    targets: [{ name: 'A', metric: 'y', value: 1.7, sigma: 0.02, scene: scene([1, 2]) },
-              { name: 'B', metric: 'y', value: 0.2, sigma: 0.02, scene: scene([3, -1]) }],
+    free: [{ param: 'x1', bounds: [0, 1], start: 0.8 }, { param: 'x2', bounds: [0, 1], start: 0.2 }, { param: 'x3', bounds: [0, 1] }],
+    targets: [{ name: 'A', metric: 'y', value: 1.7, sigma: 0.02, scene: scene([1, 2, 0]) },
+              { name: 'B', metric: 'y', value: 0.2, sigma: 0.02, scene: scene([3, -1, 0]) }],
     method: { type: 'direct', algorithm: 'bobyqa', max_evaluations: 40 },
     analysis: { replicates: 1 },
   };
@@ -398,7 +399,7 @@ async function calibrationsPage() {
     }
   } },
   el('p', { class: 'muted' }, 'A calibration file as in orchestrator/CALIBRATION.md: free parameters with bounds, targets (metric, value, sigma, scene), method. ',
-     'The example fits two parameters of linear function scenes.'),
+     'The example fits three parameters of linear function scenes that do not depend on x3.'),
   text, el('p', {}, el('button', { type: 'submit', text: 'Submit calibration' })), message);
   app.replaceChildren(el('h1', { text: 'Calibrations' }), empty, el('div', { class: 'table-wrap' }, table),
     el('h2', { text: 'Submit a calibration' }), form);

@@ -222,7 +222,8 @@ try {
     check(lines.includes(f.bounds[0]) && lines.includes(f.bounds[1]), `parameter trace ${f.name}: bounds ${f.bounds} drawn`);
     const band = fig.shapes.find((sh) => sh[0] === 'rect');
     const b = cal.best[f.name], sd = cal.uncertainty[f.name];
-    check(band && Math.abs(band[1] - (b - sd)) < 1e-12 && Math.abs(band[2] - (b + sd)) < 1e-12, `parameter trace ${f.name}: best ± std band`);
+    if (sd == null) check(!band, `parameter trace ${f.name}: no band for a parameter without a std`);
+    else check(band && Math.abs(band[1] - (b - sd)) < 1e-12 && Math.abs(band[2] - (b + sd)) < 1e-12, `parameter trace ${f.name}: best ± std band`);
   }
   check(Object.keys(figs).filter((k) => k.startsWith('calib-param:')).length === cal.free.length, `one parameter trace per free parameter (${cal.free.length})`);
   const res = figs['calib-residuals'];
@@ -232,6 +233,11 @@ try {
   if (res) check(res.traces[0].ys.every((v, i) => v === cal.result.targets[targetNames[i]].normalised_residual), 'residual bars: the normalised residuals');
   const unc = figs['calib-uncertainty'];
   check(unc && unc.traces.length === 1 && unc.traces[0].x === cal.free.length, `uncertainty plot: one point per free parameter (${cal.free.length})`);
+  // The example's x3 enters neither target: the page must say it is not identifiable.
+  check(cal.free.length === 3 && cal.identifiable.x1 === true && cal.identifiable.x2 === true && cal.identifiable.x3 === false,
+    `the example: x1, x2 identifiable, x3 not (${JSON.stringify(cal.identifiable)})`);
+  check(Math.abs(cal.best.x1 - 0.3) < cal.uncertainty.x1 && Math.abs(cal.best.x2 - 0.7) < cal.uncertainty.x2,
+    `the example recovers x1 = 0.3, x2 = 0.7 within their std (${JSON.stringify(cal.best)} ± ${JSON.stringify(cal.uncertainty)})`);
   const verdicts = await page.locator('table[aria-label=parameters] .verdict').allInnerTexts();
   check(verdicts.length === cal.free.length && verdicts.every((v, i) => v === (cal.identifiable[cal.free[i].name] ? 'identifiable' : 'NOT identifiable')),
     `the identifiable verdicts are shown (${verdicts.join(', ')})`);
