@@ -890,6 +890,18 @@ TEST_F(ApiTest, TokenGuardsEveryPost) {
   const auto ok = post_json(port, "/api/campaigns", spec, with_auth("Bearer " + token));
   EXPECT_EQ(ok.status, 201) << ok.body;
   EXPECT_EQ(request(port, "GET", "/api/campaigns").json_body().size(), 1u);
+
+  // Calibrations: submitting and cancelling need the token as well.
+  const json fit = linear_calibration("guarded-fit");
+  for (const auto& [what, headers] : refused) {
+    const auto r = post_json(port, "/api/calibrations", fit, headers);
+    EXPECT_EQ(r.status, 401) << what << ": " << r.body;
+  }
+  EXPECT_EQ(request(port, "POST", "/api/calibrations/1/cancel").status, 401);
+  EXPECT_EQ(request(port, "GET", "/api/calibrations").json_body(), json::array());
+  const auto cal = post_json(port, "/api/calibrations", fit, with_auth("Bearer " + token));
+  EXPECT_EQ(cal.status, 201) << cal.body;
+  EXPECT_EQ(request(port, "GET", "/api/calibrations").json_body().size(), 1u);
 }
 
 TEST_F(ApiTest, OpenApiDocumentMatchesTheRoutes) {
