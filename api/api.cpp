@@ -560,7 +560,17 @@ Response Api::cancel_campaign(const Request& req, std::int64_t id) {
 Response Api::campaign_runs(std::int64_t id) {
   const auto c = store_.get_campaign(id);
   if (!c) fail(404, "not_found", "no campaign with id " + std::to_string(id), "id");
-  const auto s = summarise(json::parse(c->spec_json, nullptr, false));
+  auto s = summarise(json::parse(c->spec_json, nullptr, false));
+  if (calibration::calibration_of_campaign(*c)) {
+    // A calibration's campaign has no factor list: its points name the free parameters.
+    std::set<std::string> names;
+    for (const auto& link : store_.campaign_runs(id)) {
+      const auto f = json::parse(link.factors_json, nullptr, false);
+      if (f.is_object())
+        for (auto it = f.begin(); it != f.end(); ++it) names.insert(it.key());
+    }
+    s.factors.assign(names.begin(), names.end());
+  }
   std::map<PointKey, json> metrics;
   std::set<std::string> keys;
   for (const auto& row : store_.campaign_metrics(id)) {
@@ -594,8 +604,16 @@ Response Api::campaign_runs(std::int64_t id) {
 }
 
 Response Api::campaign_sensitivity(std::int64_t id) {
-  if (!store_.get_campaign(id))
-    fail(404, "not_found", "no campaign with id " + std::to_string(id), "id");
+  const auto c = store_.get_campaign(id);
+  if (!c) fail(404, "not_found", "no campaign with id " + std::to_string(id), "id");
+  if (const auto cal = calibration::calibration_of_campaign(*c)) {
+    // Its points are where the optimiser went, not a design: no sensitivity analysis.
+    const std::string where = "/api/calibrations/" + std::to_string(*cal);
+    return json_response(200,
+                         {{"notes",
+                           {"campaign " + std::to_string(id) + " holds the runs of calibration " +
+                            std::to_string(*cal) + ": its result is at " + where}}});
+  }
   return json_response(200, campaign::campaign_report(store_, id));
 }
 

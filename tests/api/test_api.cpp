@@ -1122,6 +1122,16 @@ TEST_F(ApiTest, FunctionCalibrationFromSubmissionToResult) {
   const json camp = request(port, "GET", "/api/campaigns/" + std::to_string(campaign)).json_body();
   EXPECT_EQ(camp["status"], "done") << camp.dump();
   EXPECT_EQ(camp["failed"], 0);
+  EXPECT_EQ(camp["calibration_id"], id);
+  // Its runs: one per distinct scene the fit asked for, named by the free parameters.
+  const json runs =
+      request(port, "GET", "/api/campaigns/" + std::to_string(campaign) + "/runs").json_body();
+  EXPECT_EQ(runs["factors"], json({"x1", "x2"}));
+  EXPECT_GE(runs["runs"].size(), 2u);
+  const auto sens =
+      request(port, "GET", "/api/campaigns/" + std::to_string(campaign) + "/sensitivity");
+  EXPECT_EQ(sens.status, 200) << sens.body;
+  EXPECT_NE(sens.body.find("/api/calibrations/" + std::to_string(id)), std::string::npos);
   // A finished calibration cannot be cancelled.
   const auto late = request(port, "POST", "/api/calibrations/" + std::to_string(id) + "/cancel");
   EXPECT_EQ(late.status, 409) << late.body;
