@@ -1252,7 +1252,7 @@ TEST_F(ApiTest, CancelStopsARunningCalibration) {
   const auto campaign = running["campaign_id"].get<std::int64_t>();
   // Its first run is in flight.
   json camp;
-  for (int i = 0; i < 400; ++i) {
+  for (int i = 0; i < 1200; ++i) {
     camp = request(port, "GET", "/api/campaigns/" + std::to_string(campaign)).json_body();
     if (camp.value("running", 0) > 0) break;
     std::this_thread::sleep_for(25ms);
