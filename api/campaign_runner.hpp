@@ -14,6 +14,7 @@
 #include <string>
 #include <thread>
 
+#include "api/store_turn.hpp"
 #include "orchestrator/executor_factory.hpp"
 
 namespace ss::api {
@@ -23,6 +24,7 @@ struct RunnerOptions {
   std::string worker_binary;            // the spreadsense binary
   campaign::ExecutorSettings executor;  // local (workers; 0: the cores) or Slurm
   double idle_check_s = 2.0;            // how often an idle runner looks in the store anyway
+  StoreTurn* turn = nullptr;            // taken for each campaign, shared with the calibrations
 };
 
 class CampaignRunner {
@@ -37,6 +39,9 @@ class CampaignRunner {
   // Stops the running campaign's workers (their runs go back to the queue) and joins.
   void stop();
   std::int64_t active_campaign() const { return active_.load(); }
+  // The start-up requeue of interrupted runs is over: another scheduler on the same store may
+  // claim runs from now on without having them requeued under it.
+  bool started() const { return started_.load(); }
 
  private:
   void loop();
@@ -45,6 +50,7 @@ class CampaignRunner {
   std::thread thread_;
   std::atomic<bool> stop_{false};
   std::atomic<std::int64_t> active_{0};
+  std::atomic<bool> started_{false};
   std::mutex mutex_;
   std::condition_variable cv_;
   bool woken_ = false;

@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "api/api.hpp"
+#include "api/calibration_runner.hpp"
 #include "api/campaign_runner.hpp"
 #include "api/server.hpp"
 #include "db/store.hpp"
@@ -49,7 +50,9 @@ constexpr const char* kUsage =
     "                 spreading OAT) unless they are already in the store\n"
     "The first line on stdout is 'spreadsense serve: dashboard at http://ADDR:PORT/'.\n"
     "SIGINT/SIGTERM stop it: running runs go back to the queue and resume at the next start\n"
-    "(with --executor slurm they run on and the next start adopts them).\n"
+    "(with --executor slurm they run on and the next start adopts them); a running calibration\n"
+    "stops at its current batch and resumes at the next start. Calibrations always run on local\n"
+    "workers (as many as --workers, default the cores).\n"
     "Executor settings (the embedded scheduler's):\n";
 
 std::string usage() { return std::string(kUsage) + campaign::executor_usage(); }
@@ -227,9 +230,15 @@ int cmd_serve(const std::vector<std::string>& args) {
   try {
     db::Store store(o.db);
     DatabaseLock lock(o.db);
-    api::CampaignRunner runner({o.db, self_binary(), o.executor, 2.0});
+    api::StoreTurn turn;  // campaigns and calibrations take turns on the store
+    api::CampaignRunner runner({o.db, self_binary(), o.executor, 2.0, &turn});
+    // Calibrations run beside the campaigns (api/calibration_runner.hpp), on local workers.
+    api::CalibrationRunner calibrations({o.db, self_binary(), o.executor.workers, 2.0,
+                                         [&runner] { return runner.started(); }, &turn});
     api::RunnerControl control{[&runner] { runner.wake(); },
-                               [&runner] { return runner.active_campaign(); }};
+                               [&runner] { return runner.active_campaign(); },
+                               [&calibrations] { calibrations.wake(); },
+                               [&calibrations] { return calibrations.active_calibration(); }};
     const bool slurm = o.executor.kind == campaign::ExecutorSettings::Kind::slurm;
     const int workers =
         static_cast<int>(slurm                ? o.executor.slurm.max_jobs
@@ -252,6 +261,7 @@ int cmd_serve(const std::vector<std::string>& args) {
     // default disposition; the HTTP threads (started below) inherit the block, so a client that
     // hangs up makes send() fail with EPIPE instead of killing the service.
     runner.start();
+    calibrations.start();
     sigset_t pipe_set;
     sigemptyset(&pipe_set);
     sigaddset(&pipe_set, SIGPIPE);
@@ -290,7 +300,9 @@ int cmd_serve(const std::vector<std::string>& args) {
     std::cerr << "spreadsense serve: stopping (running runs go back to the queue)\n";
     server.stop();
     http.join();
+    calibrations.request_stop();  // both stop their workers at once
     runner.stop();
+    calibrations.stop();
     return kExitOk;
   } catch (const std::exception& e) {
     std::cerr << "spreadsense serve: " << e.what() << "\n";
