@@ -134,7 +134,7 @@ json parse_json_body(const Request& req) {
          "the JSON nests deeper than " + std::to_string(kMaxJsonDepth) + " levels");
   try {
     return json::parse(req.body);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for 1e400
     fail(400, "malformed_json", "the body is not valid JSON: " + parse_error_text(e.what()));
   }
 }
@@ -305,6 +305,10 @@ Response Api::handle(const Request& req) {
   } catch (const db::DbError& e) {
     if (e.is_busy())
       return error_response(503, "store_busy", std::string("the store is busy: ") + e.what());
+    if (e.is_full())
+      return error_response(507, "store_full",
+                            std::string("the disk under the store is full, nothing was changed; "
+                                        "retry once space is freed: ") + e.what());
     return error_response(500, "store_error", e.what());
   } catch (const std::exception& e) {
     return error_response(500, "internal_error", e.what());
@@ -499,7 +503,7 @@ Response Api::create_campaign(const Request& req) {
   try {
     id = store_.create_campaign(plan.spec.name, plan.spec.source.dump(), plan.point_runs());
   } catch (const db::DbError& e) {
-    if (e.is_busy()) throw;
+    if (e.is_busy() || e.is_full()) throw;
     fail(409, "conflict", std::string("the store refused the campaign: ") + e.what());
   }
   store_.add_event("campaign_created", std::to_string(plan.runs.size()) + " runs (API)", id);

@@ -102,7 +102,10 @@ void CampaignRunner::loop() {
       std::cerr << "spreadsense serve: campaign " << next->id << ": " << e.what() << "\n";
       // A campaign the scheduler cannot run (a store that refuses it, a spec this build no
       // longer reads) is marked failed after a few tries so the others still get their turn.
-      if (++errors[next->id] >= 3) {
+      // A full disk or a busy store is the machine's condition, not the campaign's: it waits.
+      const auto* db_error = dynamic_cast<const db::DbError*>(&e);
+      const bool transient = db_error && (db_error->is_full() || db_error->is_busy());
+      if (!transient && ++errors[next->id] >= 3) {
         try {
           store->add_event("campaign_failed", std::string("scheduler error: ") + e.what(),
                            next->id);

@@ -13,6 +13,8 @@ namespace ss::api {
 
 namespace {
 
+constexpr std::size_t kHttpThreads = 64;  // connections served at once
+
 std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
@@ -82,6 +84,10 @@ Server::Server(ServerOptions options, Api& api)
   http.set_read_timeout(5);
   http.set_write_timeout(10);
   http.set_keep_alive_timeout(2);
+  // httplib holds a pool thread per connection until it ends, and its default pool on a 2-core
+  // machine has 8 threads: 8 clients stalled mid-headers (each cut off only after the 5 s read
+  // timeout) kept every other request waiting 5 s, 40 of them 34 s. 64 threads raise that bar.
+  http.new_task_queue = [] { return new httplib::ThreadPool(kHttpThreads); };
   const std::size_t max_body = options_.max_body_bytes;
 
   const auto handler = [&api](const httplib::Request& req, httplib::Response& res) {
@@ -117,6 +123,33 @@ Server::Server(ServerOptions options, Api& api)
                                         "send the body with Content-Length; chunked request "
                                         "bodies are not accepted");
       res.status = 411;
+      res.set_header("Connection", "close");
+      res.set_content(e.body, e.content_type);
+      security_headers(req.path, res);
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    // Two different lengths leave the body's end ambiguous (RFC 9112 6.3: request smuggling).
+    if (req.get_header_value_count("Content-Length") > 1) {
+      const auto range = req.headers.equal_range("Content-Length");
+      for (auto it = range.first; it != range.second; ++it) {
+        if (it->second == range.first->second) continue;
+        const Response e = error_response(400, "bad_request",
+                                          "the request has Content-Length headers that disagree");
+        res.status = 400;
+        res.set_header("Connection", "close");
+        res.set_content(e.body, e.content_type);
+        security_headers(req.path, res);
+        return httplib::Server::HandlerResponse::Handled;
+      }
+    }
+    // httplib would inflate a gzip or deflate body (a small upload can expand without bound);
+    // the API's bodies are small JSON, so only uncompressed ones are taken.
+    if (const auto enc = lower(req.get_header_value("Content-Encoding"));
+        !enc.empty() && enc != "identity") {
+      const Response e = error_response(415, "unsupported_encoding",
+                                        "Content-Encoding '" + enc.substr(0, 40) +
+                                            "' is not accepted; send the body uncompressed");
+      res.status = 415;
       res.set_header("Connection", "close");
       res.set_content(e.body, e.content_type);
       security_headers(req.path, res);

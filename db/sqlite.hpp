@@ -21,6 +21,9 @@ class DbError : public std::runtime_error {
   int code() const { return code_; }
   bool is_constraint() const { return (code_ & 0xff) == SQLITE_CONSTRAINT; }
   bool is_busy() const { return (code_ & 0xff) == SQLITE_BUSY; }
+  // The disk under the database is full (SQLITE_FULL): a condition of the machine, not of the
+  // data; the transaction was rolled back and the same write can succeed once space is freed.
+  bool is_full() const { return (code_ & 0xff) == SQLITE_FULL; }
 
  private:
   int code_;

@@ -8,11 +8,13 @@
 
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <iostream>
 #include <sstream>
 
+#include "engine/fault_injection.hpp"
 #include "engine/lammps_data.hpp"
 #include "engine/scene.hpp"
 #include "engine/scenes/spreading.hpp"
@@ -55,6 +57,14 @@ void make_dirs(const std::string& path) {
   }
 }
 
+json parse_json_text(const std::string& text, const std::string& source) {
+  try {
+    return json::parse(text);
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for 1e400
+    throw InputError(source, std::string("not valid JSON: ") + e.what());
+  }
+}
+
 namespace {
 
 std::atomic<bool> g_cancel{false};
@@ -88,14 +98,6 @@ bool parse_threads(const char* cmd, const std::string& v, int& threads) {
   }
   threads = static_cast<int>(t);
   return true;
-}
-
-json parse_json_text(const std::string& text, const std::string& source) {
-  try {
-    return json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw InputError(source, std::string("not valid JSON: ") + e.what());
-  }
 }
 
 void progress_bar(const Progress& p) {
@@ -219,8 +221,10 @@ int cmd_worker(const std::vector<std::string>& args) {
   }
   install_cancel_handler();
   std::unique_ptr<Scene> scene;
+  WorkerFault fault = WorkerFault::none;
   try {
     scene = parse_scene(parse_json_text(read_text_file(job, "job"), job));
+    fault = worker_fault_from_env(std::getenv("SPREADSENSE_FAULT"), out_dir);
   } catch (const InputError& e) {
     std::cout << json{{"event", "error"}, {"field", e.field()}, {"message", e.what()}}.dump() << std::endl;
     std::cerr << "spreadsense worker: invalid job: " << e.what() << "\n";
@@ -243,12 +247,21 @@ int cmd_worker(const std::vector<std::string>& args) {
                 << std::endl;
     };
     std::cout << json{{"event", "start"}, {"pid", ::getpid()}}.dump() << std::endl;
+    if (fault != WorkerFault::none)
+      std::cerr << "spreadsense worker: SPREADSENSE_FAULT: injecting " << worker_fault_name(fault) << "\n";
+    if (fault == WorkerFault::hang) {
+      ::signal(SIGTERM, SIG_IGN);  // only SIGKILL ends it
+      for (;;) ::pause();
+    }
     Result res = scene->run(opts);
     if (g_cancel.load() && res.status == RunStatus::Ok) {
       res.status = RunStatus::Cancelled;
       res.reason = "cancelled by SIGTERM";
     }
-    write_file_atomic(out_dir + "/result.json", res.to_json().dump(2) + "\n");
+    std::string text = res.to_json().dump(2) + "\n";
+    if (fault == WorkerFault::corrupt_result) text = std::string(1, '\0') + "\xff not a result {";
+    if (fault == WorkerFault::partial_result) text.resize(text.size() / 2);
+    write_file_atomic(out_dir + "/result.json", text);
     std::cout << json{{"event", "done"}, {"status", run_status_name(res.status)}, {"reason", res.reason}}.dump()
               << std::endl;
     return exit_code_for(res.status);

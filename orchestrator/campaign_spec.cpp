@@ -304,6 +304,11 @@ CampaignSpec parse_campaign_spec(const json& j) {
   s.name = r.string("name");
   if (s.name.empty() || s.name.size() > 200)
     throw InputError("name", "must be a non-empty string of at most 200 characters");
+  // Names reach logs, file names and the dashboard: no control bytes (NUL, newline, ESC).
+  for (unsigned char c : s.name)
+    if (c < 0x20 || c == 0x7f)
+      throw InputError("name", "must not contain control characters (byte " + std::to_string(c) +
+                                   "); use printable text");
   s.base_scene = parse_base_scene(r.raw("base"), "base");
   s.design = parse_design(r.object("design"));
   if (r.has("replicates")) s.replicates = parse_replicates(r.object("replicates"));

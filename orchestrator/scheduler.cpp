@@ -193,6 +193,19 @@ void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
     return;
   }
   const std::string attempt = " (attempt " + std::to_string(f.attempt) + ")";
+  // A worker that finished before the stop reached it (exit 0 or 3, a valid result): its result
+  // stands. Queueing it again would compute the run a second time after a restart.
+  if (f.cancelled && f.end == FinishedJob::End::exited && (f.exit_code == 0 || f.exit_code == 3)) {
+    if (const auto result = read_result(f.result_path)) {
+      db::RunResult r = result_from_json(*result, f.wall_s);
+      if (r.status == db::RunStatus::done || r.status == db::RunStatus::unstable) {
+        store_.record_result(f.run_hash, r);
+        if (r.status == db::RunStatus::unstable)
+          store_.add_event("run_unstable", r.reason, campaign_id, f.run_hash);
+        return;
+      }
+    }
+  }
   if (f.cancelled) {
     if (options_.stop && options_.stop->load()) {
       retry(campaign_id, f.run_hash, "requeued: the orchestrator was stopped", kAlwaysRequeue);

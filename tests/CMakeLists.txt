@@ -40,3 +40,20 @@ if(NOT SS_ENGINE_ONLY)
   add_test(NAME campaign_smoke COMMAND bash ${PROJECT_SOURCE_DIR}/tests/campaign_smoke.sh $<TARGET_FILE:spreadsense>)
   set_tests_properties(campaign_smoke PROPERTIES TIMEOUT 900)
 endif()
+
+# The reliability suite's short version (tests/reliability/ and tests/fuzz/; README
+# "Reliability and security"): fault injection on a running service, the security checks, and
+# each input parser fuzzed for 15 s (built with clang into build/fuzz).
+if(NOT SS_ENGINE_ONLY AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/reliability/run.sh)
+  add_test(NAME reliability_faults
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reliability/run.sh ${PROJECT_BINARY_DIR} --short)
+  set_tests_properties(reliability_faults PROPERTIES TIMEOUT 600)
+  add_test(NAME reliability_security
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reliability/security.sh ${PROJECT_BINARY_DIR} --short)
+  set_tests_properties(reliability_security PROPERTIES TIMEOUT 300)
+endif()
+if(NOT SS_ENGINE_ONLY AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh)
+  add_test(NAME fuzz_parsers
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh 15 ${PROJECT_BINARY_DIR}/fuzz)
+  set_tests_properties(fuzz_parsers PROPERTIES TIMEOUT 900)
+endif()

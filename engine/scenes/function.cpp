@@ -1,8 +1,11 @@
 // `function`: analytic test functions evaluated at once (no DEM), so designs and analysers
 // can be checked on answers known in closed form. Inputs are the scene keys x1, x2, ...;
 // the single metric is `y`.
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numbers>
+#include <thread>
 
 #include "engine/rng.hpp"
 #include "engine/scene.hpp"
@@ -18,9 +21,22 @@ struct FunctionScene : Scene {
   double noise_std = 0;
   uint64_t seed = 1;
   int64_t replicate = 0;
+  double delay_s = 0;  // wall time a run takes (sleeping), so workers can be caught mid-run
 
-  Result run(const RunOptions&) override {
+  Result run(const RunOptions& opts) override {
     const double t0 = wall_clock();
+    // The sleep stops at SIGTERM (opts.cancel) like a DEM run stops at a step boundary.
+    while (wall_clock() - t0 < delay_s) {
+      if (opts.cancel && opts.cancel->load()) {
+        Result res;
+        res.status = RunStatus::Cancelled;
+        res.reason = "cancelled during delay_s";
+        res.timings["wall_time_s"] = wall_clock() - t0;
+        return res;
+      }
+      const double left = delay_s - (wall_clock() - t0);
+      std::this_thread::sleep_for(std::chrono::duration<double>(std::min(0.01, std::max(0.0, left))));
+    }
     double y = 0;
     if (name == "ishigami") {
       y = std::sin(x[0]) + a * std::sin(x[1]) * std::sin(x[1]) + b * std::pow(x[2], 4) * std::sin(x[0]);
@@ -68,6 +84,7 @@ std::unique_ptr<Scene> parse_function(ObjectReader& r) {
   s->noise_std = r.number_or("noise_std", 0.0, 0.0, 1e12);
   s->seed = static_cast<uint64_t>(r.integer_or("seed", 1, 0, (1LL << 53)));
   s->replicate = r.integer_or("replicate", 0, 0, 1000000);
+  s->delay_s = r.number_or("delay_s", 0.0, 0.0, 60.0);
   r.finish();
   return s;
 }

@@ -659,8 +659,64 @@ TEST_F(ApiTest, BadRequestsAreRefusedClearlyAndChangeNothing) {
        422, "invalid_body"},
       {"cancel with broken JSON", "POST", "/api/campaigns/" + cid + "/cancel", "{", J, 400,
        "malformed_json"},
+      // Encodings: what UTF-8 and JSON forbid, whatever the bytes look like decoded.
+      {"number too large for a double", "POST", "/api/campaigns",
+       R"({"name": "big", "factors": [{"param": "x1", "levels": [0, 1e400]}]})", J, 400,
+       "malformed_json"},
+      {"NaN literal", "POST", "/api/campaigns", R"({"name": "nan", "x": NaN})", J, 400,
+       "malformed_json"},
+      {"unpaired surrogate escape", "POST", "/api/campaigns", R"({"name": "\ud800"})", J, 400,
+       "malformed_json"},
+      {"overlong UTF-8 for '.'", "POST", "/api/campaigns", "{\"name\": \"\xc0\xae\xc0\xae\"}", J,
+       400, "malformed_json"},
+      {"UTF-16 body", "POST", "/api/campaigns", std::string("\xff\xfe{\0}\0", 6), J, 400,
+       "malformed_json"},
+      {"gzip-encoded body", "POST", "/api/campaigns", std::string("\x1f\x8b\x08\0\0\0\0\0", 8),
+       {{"Content-Type", "application/json"}, {"Content-Encoding", "gzip"}}, 415,
+       "unsupported_encoding"},
+      {"control byte in the name", "POST", "/api/campaigns",
+       spec_with([](json& j) { j["name"] = std::string("two\nlines"); }), J, 422, "invalid_campaign",
+       "name"},
+      // Nesting.
+      {"100 000 nested arrays", "POST", "/api/campaigns",
+       std::string(100000, '[') + std::string(100000, ']'), J, 400, "too_deep"},
+      {"nested objects past the limit", "POST", "/api/campaigns",
+       [] {
+         std::string s;
+         for (int i = 0; i < 70; ++i) s += "{\"a\":";
+         return s + "1" + std::string(70, '}');
+       }(),
+       J, 400, "too_deep"},
+      // Unknown fields and types below the top level.
+      {"unknown field in a factor", "POST", "/api/campaigns",
+       spec_with([](json& j) { j["factors"][0]["weight"] = 2; }), J, 422, "invalid_campaign"},
+      {"unknown field in the limits", "POST", "/api/campaigns",
+       spec_with([](json& j) { j["limits"]["max_cpu"] = 2; }), J, 422, "invalid_campaign"},
+      {"levels as a string", "POST", "/api/campaigns",
+       spec_with([](json& j) { j["factors"][0]["levels"] = "-1,0,1"; }), J, 422, "invalid_campaign"},
+      // Ranges of the limits (spec: max_runs >= 1, run_timeout_s > 0, max_attempts in [1, 100]).
+      {"max_runs of zero", "POST", "/api/campaigns",
+       spec_with([](json& j) { j["limits"]["max_runs"] = 0; }), J, 422, "invalid_campaign"},
+      {"negative run timeout", "POST", "/api/campaigns",
+       spec_with([](json& j) { j["limits"]["run_timeout_s"] = -5; }), J, 422, "invalid_campaign"},
+      {"101 attempts", "POST", "/api/campaigns",
+       spec_with([](json& j) { j["limits"]["max_attempts"] = 101; }), J, 422, "invalid_campaign"},
+      {"name of 201 characters", "POST", "/api/campaigns",
+       spec_with([](json& j) { j["name"] = std::string(201, 'n'); }), J, 422, "invalid_campaign",
+       "name"},
+      // Ids in every shape that is not a plain positive decimal / 64 lowercase hex digits.
+      {"campaign id with leading zeros", "GET", "/api/campaigns/00" + cid, "", {}, 400, "invalid_id",
+       "id"},
+      {"campaign id with a plus sign", "GET", "/api/campaigns/+" + cid, "", {}, 400, "invalid_id",
+       "id"},
+      {"campaign id in exponent form", "GET", "/api/campaigns/1e0", "", {}, 400, "invalid_id", "id"},
+      {"campaign id with an encoded space", "GET", "/api/campaigns/%20" + cid, "", {}, 400,
+       "invalid_id", "id"},
+      {"run id of 65 hex digits", "GET", "/api/runs/" + hash + "a", "", {}, 400, "invalid_id", "hash"},
+      {"run id with an encoded NUL", "GET", "/api/runs/" + hash.substr(0, 63) + "%00", "", {}, 400,
+       "invalid_id", "hash"},
   };
-  ASSERT_GE(catalogue.size(), 30u);
+  ASSERT_GE(catalogue.size(), 70u);
   for (const auto& b : catalogue) {
     const auto r = request(port, b.method, b.target, b.body, b.headers);
     EXPECT_EQ(r.status, b.status) << b.what << ": " << r.body;
@@ -710,6 +766,19 @@ TEST_F(ApiTest, BadRequestsAreRefusedClearlyAndChangeNothing) {
        "POST /api/campaigns HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
        "Content-Length: lots\r\nConnection: close\r\n\r\n{}",
        400},
+      {"two Content-Lengths that disagree (request smuggling)",
+       "POST /api/campaigns HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+       "Content-Length: 2\r\nContent-Length: 30\r\nConnection: close\r\n\r\n{}",
+       400},
+      {"lower-case method", "get /api/health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n",
+       400},
+      {"HTTP/9.9", "GET /api/health HTTP/9.9\r\nHost: x\r\nConnection: close\r\n\r\n", 400},
+      {"a 20 kB header line",
+       "GET /api/health HTTP/1.1\r\nHost: x\r\nX-Big: " + std::string(20000, 'a') +
+           "\r\nConnection: close\r\n\r\n",
+       400},
+      {"a 20 kB request target",
+       "GET /api/campaigns?" + std::string(20000, 'a') + " HTTP/1.1\r\nHost: x\r\n\r\n", 414},
   };
   for (const auto& b : raw) {
     const auto r = raw_request(port, b.bytes, b.half_close);
@@ -718,6 +787,28 @@ TEST_F(ApiTest, BadRequestsAreRefusedClearlyAndChangeNothing) {
     EXPECT_EQ(r.status, b.status) << b.what << ": " << r.body;
     const auto j = r.json_body();
     EXPECT_TRUE(j.is_object() && j.contains("error")) << b.what << ": " << r.body;
+  }
+
+  // A slow client: headers begun, never finished. The server's 5 s read timeout cuts it off
+  // and others are served meanwhile.
+  {
+    const int fd = connect_loopback(port);
+    ASSERT_GE(fd, 0);
+    const std::string partial = "GET /api/health HTTP/1.1\r\nHost: x\r\nX-Slow: ";
+    ASSERT_EQ(::send(fd, partial.data(), partial.size(), MSG_NOSIGNAL),
+              static_cast<ssize_t>(partial.size()));
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_EQ(request(port, "GET", "/api/health").status, 200);
+    char buf[256];
+    const ssize_t n = ::recv(fd, buf, sizeof buf, 0);  // SO_RCVTIMEO is 20 s
+    const double waited =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ::close(fd);
+    // Cut off: either the connection just closes or it gets a 400 when its read times out.
+    const std::string answer(buf, static_cast<std::size_t>(std::max<ssize_t>(n, 0)));
+    EXPECT_TRUE(n <= 0 || answer.rfind("HTTP/1.1 400 ", 0) == 0) << answer;
+    EXPECT_GE(waited, 4.0);
+    EXPECT_LT(waited, 10.0) << "a stalled client was held for " << waited << " s";
   }
 
   // Still healthy, and nothing changed.

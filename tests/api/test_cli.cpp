@@ -68,6 +68,18 @@ TEST(Cli, InvalidSceneExitsTwoAndWritesNothing) {
   EXPECT_EQ(run({"frobnicate"}), 2);
 }
 
+TEST(Cli, ANumberTooLargeForADoubleIsInvalidInputNotACrash) {
+  // 1e400 is valid JSON grammar but overflows a double: nlohmann throws out_of_range, which
+  // once escaped as an uncaught exception (abort, exit by SIGABRT) from sim and worker.
+  const std::string d = tmpdir();
+  std::ofstream(d + "/big.json") << R"({"kind": "function", "name": "ishigami", "x1": 1e400,
+                                       "x2": 0, "x3": 0})";
+  EXPECT_EQ(run({"sim", d + "/big.json", "--out", d + "/out"}), 2);
+  EXPECT_FALSE(exists(d + "/out"));
+  EXPECT_EQ(run({"worker", "--job", d + "/big.json", "--out", d + "/w"}), 2);
+  EXPECT_FALSE(exists(d + "/w/result.json"));
+}
+
 TEST(Cli, UnstableRunExitsThree) {
   const std::string d = tmpdir();
   ASSERT_EQ(run({"scene", "--preset", "collision"}, d + "/c.json"), 0);

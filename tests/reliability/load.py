@@ -1,0 +1,156 @@
+#!/usr/bin/env python3
+"""Load on the read endpoints while a campaign runs, with wrk.
+
+1. Paced load: wrk with C connections, each waiting PACE ms between requests (a wrk Lua
+   `delay()`; wrk has no -R), against GET /api/campaigns, /api/campaigns/{id},
+   /api/campaigns/{id}/runs and /api/health in turn, while a DEM campaign runs. Reports the
+   achieved requests/s and p50/p99 latency per endpoint, and the campaign's wall time against
+   the same campaign (other seeds) without load, run before and after it.
+2. Saturation: wrk with 32 connections and no pacing, per endpoint, while a campaign runs.
+
+Usage: load.py SPREADSENSE_BINARY [--rate 500] [--short] [--json OUT]
+"""
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from common import Server  # noqa: E402
+
+PACED_LUA = """
+local path = os.getenv("SS_PATH")
+local pace = tonumber(os.getenv("SS_PACE_MS"))
+request = function() return wrk.format("GET", path) end
+delay = function() return pace end
+"""
+
+
+def dem_campaign(name, seed, runs):
+    """A packing OAT: DEM runs of a fraction of a second each (CPU-bound)."""
+    levels = [0.3 + 0.6 * i / (runs - 1) for i in range(runs)]
+    return {"name": name,
+            "base": {"preset": "packing", "overrides": {"seed": seed, "settle_time_s": 0.004}},
+            "factors": [{"param": "restitution", "contact": "po/po", "levels": levels}],
+            "design": {"type": "oat"},
+            "limits": {"run_timeout_s": 300}}
+
+
+def to_ms(text):
+    m = re.match(r"([\d.]+)(us|ms|s|m)$", text)
+    if not m:
+        return float("nan")
+    v, unit = float(m.group(1)), m.group(2)
+    return v * {"us": 1e-3, "ms": 1.0, "s": 1e3, "m": 6e4}[unit]
+
+
+def wrk(port, path, seconds, connections, pace_ms=None, lua_dir=None):
+    args = ["wrk", "-t", "1" if connections <= 16 else "2", "-c", str(connections),
+            "-d", "%ds" % seconds, "--latency", "--timeout", "5s"]
+    env = dict(os.environ, SS_PATH=path)
+    if pace_ms is not None:
+        script = os.path.join(lua_dir, "paced.lua")
+        with open(script, "w") as f:
+            f.write(PACED_LUA)
+        args += ["-s", script]
+        env["SS_PACE_MS"] = str(pace_ms)
+    args.append("http://127.0.0.1:%d%s" % (port, path))
+    out = subprocess.run(args, capture_output=True, text=True, env=env, timeout=seconds + 30).stdout
+    r = {"path": path, "connections": connections, "pace_ms": pace_ms, "seconds": seconds}
+    m = re.search(r"Requests/sec:\s+([\d.]+)", out)
+    r["rps"] = float(m.group(1)) if m else float("nan")
+    for pct in ("50", "90", "99"):
+        m = re.search(r"^\s+%s(?:\.000)?%%\s+(\S+)" % pct, out, re.M)
+        r["p%s_ms" % pct] = to_ms(m.group(1)) if m else float("nan")
+    m = re.search(r"(\d+) requests in", out)
+    r["requests"] = int(m.group(1)) if m else 0
+    m = re.search(r"Non-2xx or 3xx responses: (\d+)", out)
+    r["non_2xx"] = int(m.group(1)) if m else 0
+    m = re.search(r"Socket errors: (.*)", out)
+    r["socket_errors"] = m.group(1).strip() if m else ""
+    return r
+
+
+def timed_campaign(s, spec, during=None):
+    t0 = time.time()
+    cid = s.submit(spec)
+    extra = during(cid) if during else None
+    c = s.wait_campaign(cid, timeout=900)
+    if c["status"] != "done":
+        raise RuntimeError("campaign %s ended %s" % (spec["name"], c["status"]))
+    return time.time() - t0, cid, extra
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("binary")
+    ap.add_argument("--rate", type=float, default=500.0)
+    ap.add_argument("--short", action="store_true")
+    ap.add_argument("--json", default="")
+    a = ap.parse_args()
+    if not shutil.which("wrk"):
+        print("load: wrk is not installed (apt-get install wrk; scripts/setup.sh does)")
+        return 2
+    tmp = tempfile.mkdtemp(prefix="ss_load_")
+    runs = 8 if a.short else 16
+    s = Server(a.binary, os.path.join(tmp, "load.db"), workers=1).start()
+    try:
+        # A finished campaign gives the per-id endpoints something to read.
+        t_warm, warm_id, _ = timed_campaign(s, dem_campaign("load-warmup", 100, 4))
+        paths = ["/api/campaigns", "/api/campaigns/%d" % warm_id,
+                 "/api/campaigns/%d/runs" % warm_id, "/api/health"]
+        connections = 10
+        # Each connection sends one request, waits for the answer, then waits `pace` ms.
+        pace_ms = max(1, int(round(1000.0 * connections / a.rate)))
+
+        t_before, _, _ = timed_campaign(s, dem_campaign("load-baseline-1", 1, runs))
+        per = max(2, int(t_before * 1.25 / len(paths)) + 1)
+
+        def paced(cid):
+            return [wrk(s.port, p, per, connections, pace_ms, tmp) for p in paths]
+
+        t_loaded, _, paced_rows = timed_campaign(s, dem_campaign("load-under-load", 2, runs), paced)
+        t_after, _, _ = timed_campaign(s, dem_campaign("load-baseline-2", 3, runs))
+        baseline = (t_before + t_after) / 2
+        slowdown = 100.0 * (t_loaded - baseline) / baseline
+
+        def saturate(cid):
+            return [wrk(s.port, p, 3 if a.short else 5, 32) for p in paths]
+
+        _, _, sat_rows = timed_campaign(s, dem_campaign("load-saturation", 4, runs), saturate)
+    finally:
+        s.stop()
+    print("load: %d connections, each pacing %d ms between requests (target %.0f requests/s), "
+          "while a %d-run packing campaign runs on 1 worker" % (connections, pace_ms, a.rate, runs))
+    print("  %-28s %9s %9s %9s %9s %8s" % ("endpoint", "req/s", "p50 ms", "p90 ms", "p99 ms", "errors"))
+    for r in paced_rows:
+        print("  %-28s %9.1f %9.2f %9.2f %9.2f %8d" % (r["path"], r["rps"], r["p50_ms"], r["p90_ms"],
+                                                     r["p99_ms"], r["non_2xx"]))
+    print("  campaign wall time: %.1f s under load, %.1f s and %.1f s without (mean %.1f s): "
+          "slowdown %+.1f %%" % (t_loaded, t_before, t_after, baseline, slowdown))
+    print("saturation: 32 connections, no pacing, while a campaign runs")
+    for r in sat_rows:
+        print("  %-28s %9.1f %9.2f %9.2f %9.2f %8d %s" % (r["path"], r["rps"], r["p50_ms"], r["p90_ms"],
+                                                        r["p99_ms"], r["non_2xx"], r["socket_errors"]))
+    ok = all(r["non_2xx"] == 0 and r["requests"] > 0 for r in paced_rows + sat_rows)
+    p99_ok = all(r["p99_ms"] < 20 for r in paced_rows)
+    rate_ok = all(r["rps"] >= 0.9 * a.rate for r in paced_rows)
+    print("goals: p99 < 20 ms at %.0f req/s: %s (achieved %s req/s); slowdown <= 10 %%: %s" % (
+        a.rate, "met" if p99_ok and rate_ok else "NOT met",
+        "/".join("%.0f" % r["rps"] for r in paced_rows), "met" if slowdown <= 10 else "NOT met"))
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump({"paced": paced_rows, "saturation": sat_rows, "slowdown_pct": slowdown,
+                       "t_loaded": t_loaded, "t_before": t_before, "t_after": t_after}, f, indent=1)
+    shutil.rmtree(tmp, ignore_errors=True)
+    # Errors fail the run; the latency and slowdown goals are reported (this machine is shared).
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
