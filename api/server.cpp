@@ -88,6 +88,9 @@ Server::Server(ServerOptions options, Api& api)
   // machine has 8 threads: 8 clients stalled mid-headers (each cut off only after the 5 s read
   // timeout) kept every other request waiting 5 s, 40 of them 34 s. 64 threads raise that bar.
   http.new_task_queue = [] { return new httplib::ThreadPool(kHttpThreads); };
+  // httplib sends headers and body in separate writes: with Nagle's algorithm the body waited
+  // for the client's delayed ACK, 40 ms on every keep-alive response.
+  http.set_tcp_nodelay(true);
   const std::size_t max_body = options_.max_body_bytes;
 
   const auto handler = [&api](const httplib::Request& req, httplib::Response& res) {

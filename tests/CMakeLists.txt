@@ -51,6 +51,10 @@ if(NOT SS_ENGINE_ONLY AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/reliability/run.sh)
   add_test(NAME reliability_security
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reliability/security.sh ${PROJECT_BINARY_DIR} --short)
   set_tests_properties(reliability_security PROPERTIES TIMEOUT 300)
+  # Fails on errors under load only; its latency and slowdown figures are printed, not asserted.
+  add_test(NAME reliability_load
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reliability/load.sh ${PROJECT_BINARY_DIR} --short)
+  set_tests_properties(reliability_load PROPERTIES TIMEOUT 600)
 endif()
 if(NOT SS_ENGINE_ONLY AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh)
   add_test(NAME fuzz_parsers

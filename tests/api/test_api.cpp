@@ -716,7 +716,7 @@ TEST_F(ApiTest, BadRequestsAreRefusedClearlyAndChangeNothing) {
       {"run id with an encoded NUL", "GET", "/api/runs/" + hash.substr(0, 63) + "%00", "", {}, 400,
        "invalid_id", "hash"},
   };
-  ASSERT_GE(catalogue.size(), 70u);
+  ASSERT_GE(catalogue.size(), 74u);
   for (const auto& b : catalogue) {
     const auto r = request(port, b.method, b.target, b.body, b.headers);
     EXPECT_EQ(r.status, b.status) << b.what << ": " << r.body;

@@ -14,6 +14,7 @@ import argparse
 import json
 import os
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -35,7 +36,7 @@ def dem_campaign(name, seed, runs):
     """A packing OAT: DEM runs of a fraction of a second each (CPU-bound)."""
     levels = [0.3 + 0.6 * i / (runs - 1) for i in range(runs)]
     return {"name": name,
-            "base": {"preset": "packing", "overrides": {"seed": seed, "settle_time_s": 0.004}},
+            "base": {"preset": "packing", "overrides": {"seed": seed, "settle_time_s": 0.002}},
             "factors": [{"param": "restitution", "contact": "po/po", "levels": levels}],
             "design": {"type": "oat"},
             "limits": {"run_timeout_s": 300}}
@@ -60,8 +61,11 @@ def wrk(port, path, seconds, connections, pace_ms=None, lua_dir=None):
         args += ["-s", script]
         env["SS_PACE_MS"] = str(pace_ms)
     args.append("http://127.0.0.1:%d%s" % (port, path))
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     out = subprocess.run(args, capture_output=True, text=True, env=env, timeout=seconds + 30).stdout
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     r = {"path": path, "connections": connections, "pace_ms": pace_ms, "seconds": seconds}
+    r["wrk_cpu_s"] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     m = re.search(r"Requests/sec:\s+([\d.]+)", out)
     r["rps"] = float(m.group(1)) if m else float("nan")
     for pct in ("50", "90", "99"):
@@ -74,6 +78,13 @@ def wrk(port, path, seconds, connections, pace_ms=None, lua_dir=None):
     m = re.search(r"Socket errors: (.*)", out)
     r["socket_errors"] = m.group(1).strip() if m else ""
     return r
+
+
+def cpu_s(pid):
+    """User + system CPU seconds of a process (all its threads, not its children)."""
+    with open("/proc/%d/stat" % pid) as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def timed_campaign(s, spec, during=None):
@@ -97,27 +108,44 @@ def main():
         print("load: wrk is not installed (apt-get install wrk; scripts/setup.sh does)")
         return 2
     tmp = tempfile.mkdtemp(prefix="ss_load_")
-    runs = 8 if a.short else 16
+    runs = 4 if a.short else 10
     s = Server(a.binary, os.path.join(tmp, "load.db"), workers=1).start()
     try:
         # A finished campaign gives the per-id endpoints something to read.
-        t_warm, warm_id, _ = timed_campaign(s, dem_campaign("load-warmup", 100, 4))
+        t_warm, warm_id, _ = timed_campaign(s, dem_campaign("load-warmup", 100, 3))
         paths = ["/api/campaigns", "/api/campaigns/%d" % warm_id,
                  "/api/campaigns/%d/runs" % warm_id, "/api/health"]
-        connections = 10
-        # Each connection sends one request, waits for the answer, then waits `pace` ms.
-        pace_ms = max(1, int(round(1000.0 * connections / a.rate)))
+        connections = 12
+        # Each connection sends a request, waits for its answer, then `pace` ms (1 ms of the
+        # cycle left for the answer itself).
+        pace_ms = max(1, int(round(1000.0 * connections / a.rate)) - 1)
 
-        t_before, _, _ = timed_campaign(s, dem_campaign("load-baseline-1", 1, runs))
-        per = max(2, int(t_before * 1.25 / len(paths)) + 1)
+        # Unloaded and loaded campaigns alternate (other seeds, the same cost), so drift in
+        # what else this machine runs falls on both.
+        base_times, loaded_times, paced_rows = [], [], []
+        t, _, _ = timed_campaign(s, dem_campaign("load-baseline-0", 10, runs))
+        base_times.append(t)
+        for k in range(1 if a.short else 2):
+            per = max(2, int(base_times[-1] * 1.25 / len(paths)) + 1)
 
-        def paced(cid):
-            return [wrk(s.port, p, per, connections, pace_ms, tmp) for p in paths]
+            def paced(cid):
+                rows = []
+                for p in paths:
+                    c0 = cpu_s(s.proc.pid)
+                    r = wrk(s.port, p, per, connections, pace_ms, tmp)
+                    # The service's own CPU per request (its HTTP threads and scheduler).
+                    r["server_cpu_ms_per_request"] = 1000.0 * (cpu_s(s.proc.pid) - c0) / max(1, r["requests"])
+                    rows.append(r)
+                return rows
 
-        t_loaded, _, paced_rows = timed_campaign(s, dem_campaign("load-under-load", 2, runs), paced)
-        t_after, _, _ = timed_campaign(s, dem_campaign("load-baseline-2", 3, runs))
-        baseline = (t_before + t_after) / 2
-        slowdown = 100.0 * (t_loaded - baseline) / baseline
+            t, _, rows = timed_campaign(s, dem_campaign("load-under-load-%d" % k, 20 + k, runs), paced)
+            loaded_times.append(t)
+            paced_rows += rows
+            t, _, _ = timed_campaign(s, dem_campaign("load-baseline-%d" % (k + 1), 11 + k, runs))
+            base_times.append(t)
+        baseline = sum(base_times) / len(base_times)
+        loaded = sum(loaded_times) / len(loaded_times)
+        slowdown = 100.0 * (loaded - baseline) / baseline
 
         def saturate(cid):
             return [wrk(s.port, p, 3 if a.short else 5, 32) for p in paths]
@@ -125,14 +153,18 @@ def main():
         _, _, sat_rows = timed_campaign(s, dem_campaign("load-saturation", 4, runs), saturate)
     finally:
         s.stop()
-    print("load: %d connections, each pacing %d ms between requests (target %.0f requests/s), "
+    print("load: %d connections, each pausing %d ms after each answer (target %.0f requests/s), "
           "while a %d-run packing campaign runs on 1 worker" % (connections, pace_ms, a.rate, runs))
-    print("  %-28s %9s %9s %9s %9s %8s" % ("endpoint", "req/s", "p50 ms", "p90 ms", "p99 ms", "errors"))
+    print("  %-28s %9s %9s %9s %9s %8s %14s %11s" % ("endpoint", "req/s", "p50 ms", "p90 ms", "p99 ms",
+                                                    "errors", "server CPU ms", "wrk CPU ms"))
     for r in paced_rows:
-        print("  %-28s %9.1f %9.2f %9.2f %9.2f %8d" % (r["path"], r["rps"], r["p50_ms"], r["p90_ms"],
-                                                     r["p99_ms"], r["non_2xx"]))
-    print("  campaign wall time: %.1f s under load, %.1f s and %.1f s without (mean %.1f s): "
-          "slowdown %+.1f %%" % (t_loaded, t_before, t_after, baseline, slowdown))
+        print("  %-28s %9.1f %9.2f %9.2f %9.2f %8d %14.3f %11.3f" % (
+            r["path"], r["rps"], r["p50_ms"], r["p90_ms"], r["p99_ms"], r["non_2xx"],
+            r["server_cpu_ms_per_request"], 1000.0 * r["wrk_cpu_s"] / max(1, r["requests"])))
+    print("  campaign wall time: under load %s s (mean %.1f), without %s s (mean %.1f): slowdown %+.1f %%" % (
+        ", ".join("%.1f" % t for t in loaded_times), loaded,
+        ", ".join("%.1f" % t for t in base_times), baseline, slowdown))
+    print("  load average during the run: %s" % open("/proc/loadavg").read().split()[:3])
     print("saturation: 32 connections, no pacing, while a campaign runs")
     for r in sat_rows:
         print("  %-28s %9.1f %9.2f %9.2f %9.2f %8d %s" % (r["path"], r["rps"], r["p50_ms"], r["p90_ms"],
@@ -146,7 +178,7 @@ def main():
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"paced": paced_rows, "saturation": sat_rows, "slowdown_pct": slowdown,
-                       "t_loaded": t_loaded, "t_before": t_before, "t_after": t_after}, f, indent=1)
+                       "loaded_s": loaded_times, "baseline_s": base_times}, f, indent=1)
     shutil.rmtree(tmp, ignore_errors=True)
     # Errors fail the run; the latency and slowdown goals are reported (this machine is shared).
     return 0 if ok else 1
