@@ -60,6 +60,12 @@ class Executor {
   // After an orchestrator restart: takes over a job a previous orchestrator submitted, if it is
   // still alive in this executor (Slurm). false: it is gone and the run must be queued again.
   virtual bool adopt(const Job& job, const JobHandle& handle) = 0;
+  // After an orchestrator restart: where this job's worker writes its result.json, so a run that
+  // finished while no orchestrator was watching keeps its result; empty where it cannot tell.
+  virtual std::string result_path(const Job& job) const {
+    (void)job;
+    return {};
+  }
 };
 
 }  // namespace ss::campaign

@@ -150,6 +150,12 @@ JobHandle LocalExecutor::submit(const Job& job) {
   return JobHandle{pid};
 }
 
+std::string LocalExecutor::result_path(const Job& job) const {
+  if (!is_hex_hash(job.run_hash) || job.attempt < 1) return {};
+  return options_.work_dir + "/" + job.run_hash + "/attempt-" + std::to_string(job.attempt) +
+         "/result.json";
+}
+
 void LocalExecutor::handle_line(Proc& p, const std::string& line) {
   const auto j = nlohmann::json::parse(line, nullptr, false);
   if (j.is_discarded() || !j.is_object()) return;  // not ours to judge: the result file is

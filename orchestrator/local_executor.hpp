@@ -35,6 +35,7 @@ class LocalExecutor : public Executor {
   std::optional<JobProgress> progress(const JobHandle& handle) const override;
   // A local worker dies with the orchestrator that started it: nothing to take over.
   bool adopt(const Job&, const JobHandle&) override { return false; }
+  std::string result_path(const Job& job) const override;
 
  private:
   struct Proc {

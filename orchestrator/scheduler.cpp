@@ -116,7 +116,7 @@ Scheduler::Scheduler(db::Store& store, Executor& executor, SchedulerOptions opti
 // ones it still holds; the others are queued again (their attempt is spent, not their result).
 void Scheduler::recover(std::int64_t campaign_id) {
   std::set<std::string> seen;
-  std::int64_t requeued = 0, adopted = 0;
+  std::int64_t requeued = 0, adopted = 0, kept = 0;
   for (const auto& link : store_.campaign_runs(campaign_id)) {
     if (link.status != db::RunStatus::running || !seen.insert(link.run_hash).second) continue;
     const auto record = store_.get_run(link.run_hash);
@@ -127,14 +127,30 @@ void Scheduler::recover(std::int64_t campaign_id) {
       ++adopted;
       continue;
     }
+    // Its worker finished (the result file is written by rename, so it is whole) but the
+    // orchestrator died, or the store refused the result, before it was recorded: keep it
+    // rather than compute the run again.
+    if (const std::string path = executor_.result_path(job); !path.empty()) {
+      if (const auto result = read_result(path)) {
+        const db::RunResult r = result_from_json(*result, 0);
+        if (r.status == db::RunStatus::done || r.status == db::RunStatus::unstable) {
+          store_.record_result(link.run_hash, r);
+          store_.add_event("run_result_kept", "finished while no orchestrator was watching: " + path,
+                           campaign_id, link.run_hash);
+          ++kept;
+          continue;
+        }
+      }
+    }
     store_.fail_or_requeue(link.run_hash, "requeued: the orchestrator that ran it stopped",
                            kAlwaysRequeue);
     ++requeued;
   }
-  if (requeued + adopted > 0) {
+  if (requeued + adopted + kept > 0) {
     store_.add_event("campaign_resumed",
                      std::to_string(requeued) + " interrupted runs queued again, " +
-                         std::to_string(adopted) + " adopted",
+                         std::to_string(adopted) + " adopted, " + std::to_string(kept) +
+                         " finished results kept",
                      campaign_id);
   }
 }

@@ -5,11 +5,13 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
 #include "orchestrator/campaign_plan.hpp"
 #include "orchestrator/campaign_spec.hpp"
+#include "orchestrator/local_executor.hpp"
 #include "orchestrator/scheduler.hpp"
 
 using namespace ss;
@@ -131,4 +133,75 @@ TEST(SchedulerFaults, AStoppedWorkerWithABrokenResultGoesBackToTheQueue) {
   const auto o = stop_while_finishing(0, R"({"status": "ok", "metrics": {"y": 2)");
   EXPECT_EQ(o.status, db::RunStatus::queued);
   EXPECT_TRUE(o.metrics.empty());
+}
+
+namespace {
+
+// A run left `running` by an orchestrator that died (claimed as attempt 1), whose worker may
+// have written `result_text` as its result.json; then a new orchestrator runs the campaign.
+struct Resumed {
+  db::RunRecord left;               // the run that was left running
+  std::vector<db::RunRecord> rest;  // the others
+  int kept_events = 0;
+};
+
+Resumed resume_after_death(const std::string& result_text) {
+  TempDir dir;
+  db::Store store(dir.path + "/s.db");
+  const json file = {{"name", "resume-keeps-results"},
+                     {"base", {{"preset", "function"}}},
+                     {"factors", {{{"param", "x1"}, {"levels", {0.5, 1.0}}}}},
+                     {"design", {{"type", "oat"}}}};
+  const auto plan = plan_campaign(parse_campaign_spec(file));
+  const auto id = store.create_campaign(plan.spec.name, plan.spec.source.dump(), plan.point_runs());
+  const auto claimed = store.claim_next_run(id, 999999);  // the dead orchestrator's claim
+  EXPECT_TRUE(claimed);
+  const std::string work = dir.path + "/work";
+  if (!result_text.empty()) {
+    std::filesystem::create_directories(work + "/" + claimed->hash + "/attempt-1");
+    std::ofstream(work + "/" + claimed->hash + "/attempt-1/result.json") << result_text;
+  }
+  LocalExecutor executor({SS_BINARY, work, 1, 1, 2.0});
+  Scheduler scheduler(store, executor, SchedulerOptions{});
+  EXPECT_EQ(scheduler.run(id), db::CampaignStatus::done);
+  Resumed out;
+  for (const auto& link : store.campaign_runs(id)) {
+    const auto rec = store.get_run(link.run_hash);
+    if (link.run_hash == claimed->hash)
+      out.left = *rec;
+    else
+      out.rest.push_back(*rec);
+  }
+  for (const auto& e : store.list_events(id, 0, 1000))
+    out.kept_events += e.kind == "run_result_kept";
+  return out;
+}
+
+}  // namespace
+
+TEST(SchedulerFaults, AResultWrittenWhileNoOrchestratorWatchedIsKept) {
+  // y = 42 is not what the run computes (Ishigami at x2 = x3 = 0 gives sin(x1)): kept, not redone.
+  const auto r = resume_after_death(R"({"status": "ok", "metrics": {"y": 42.0}, "series": {}})");
+  EXPECT_EQ(r.left.run.status, db::RunStatus::done);
+  EXPECT_EQ(r.left.run.attempts, 1);
+  EXPECT_EQ(r.left.metrics.at("y"), 42.0);
+  EXPECT_EQ(r.kept_events, 1);
+  ASSERT_FALSE(r.rest.empty());
+  for (const auto& rec : r.rest) {
+    EXPECT_EQ(rec.run.status, db::RunStatus::done);
+    EXPECT_EQ(rec.run.attempts, 1);
+  }
+}
+
+TEST(SchedulerFaults, AHalfWrittenOrMissingResultIsComputedAgain) {
+  for (const std::string& text :
+       {std::string(R"({"status": "ok", "metrics": {"y": 4)"), std::string()}) {
+    const auto r = resume_after_death(text);
+    EXPECT_EQ(r.left.run.status, db::RunStatus::done) << text;
+    EXPECT_EQ(r.left.run.attempts, 2) << text;
+    EXPECT_EQ(r.kept_events, 0) << text;
+    // Computed by a real worker: the closed form, not 4 or 42.
+    const json scene = json::parse(r.left.run.scene_json);
+    EXPECT_NEAR(r.left.metrics.at("y"), std::sin(scene["x1"].get<double>()), 1e-12) << text;
+  }
 }
