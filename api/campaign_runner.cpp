@@ -55,7 +55,18 @@ void CampaignRunner::loop() {
   std::optional<db::Store> store;
   try {
     store.emplace(options_.db_path);
-    // The service holds the database lock, so no other orchestrator owns a running run.
+    // The service holds the database lock, so no other orchestrator owns a running run. Those
+    // whose worker finished before the last service died keep their result; the rest go back
+    // to the queue.
+    {
+      campaign::LocalExecutor executor(
+          {options_.worker_binary, options_.db_path + ".work", 1, 1, 5.0});
+      campaign::Scheduler scheduler(*store, executor, {});
+      std::int64_t kept = 0;
+      for (const auto& c : store->list_campaigns())
+        if (unfinished(c.status)) kept += scheduler.keep_finished_results(c.id);
+      if (kept > 0) std::cerr << "spreadsense serve: " << kept << " finished results kept\n";
+    }
     const auto requeued = store->requeue_running();
     if (requeued > 0) {
       store->add_event("service_resumed",

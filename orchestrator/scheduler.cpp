@@ -112,6 +112,36 @@ db::RunResult result_from_json(const json& result, double fallback_wall_s) {
 Scheduler::Scheduler(db::Store& store, Executor& executor, SchedulerOptions options)
     : store_(store), executor_(executor), options_(std::move(options)) {}
 
+// A run left running whose worker finished (the result file is written by rename, so it is
+// whole) but whose orchestrator died, or whose result the store refused, before it was
+// recorded: its result is kept rather than the run computed again.
+bool Scheduler::keep_finished_result(std::int64_t campaign_id, const Job& job) {
+  const std::string path = executor_.result_path(job);
+  if (path.empty()) return false;
+  const auto result = read_result(path);
+  if (!result) return false;
+  const db::RunResult r = result_from_json(*result, 0);
+  if (r.status != db::RunStatus::done && r.status != db::RunStatus::unstable) return false;
+  store_.record_result(job.run_hash, r);
+  store_.add_event("run_result_kept", "finished while no orchestrator was watching: " + path,
+                   campaign_id, job.run_hash);
+  return true;
+}
+
+std::int64_t Scheduler::keep_finished_results(std::int64_t campaign_id) {
+  std::int64_t kept = 0;
+  std::set<std::string> seen;
+  for (const auto& link : store_.campaign_runs(campaign_id)) {
+    if (link.status != db::RunStatus::running || !seen.insert(link.run_hash).second) continue;
+    const auto record = store_.get_run(link.run_hash);
+    if (!record || record->run.status != db::RunStatus::running) continue;
+    const Job job{link.run_hash, record->run.scene_json, record->run.attempts,
+                  options_.run_timeout_s};
+    kept += keep_finished_result(campaign_id, job);
+  }
+  return kept;
+}
+
 // Runs this campaign left running when its orchestrator stopped: the executor takes back the
 // ones it still holds; the others are queued again (their attempt is spent, not their result).
 void Scheduler::recover(std::int64_t campaign_id) {
@@ -127,20 +157,9 @@ void Scheduler::recover(std::int64_t campaign_id) {
       ++adopted;
       continue;
     }
-    // Its worker finished (the result file is written by rename, so it is whole) but the
-    // orchestrator died, or the store refused the result, before it was recorded: keep it
-    // rather than compute the run again.
-    if (const std::string path = executor_.result_path(job); !path.empty()) {
-      if (const auto result = read_result(path)) {
-        const db::RunResult r = result_from_json(*result, 0);
-        if (r.status == db::RunStatus::done || r.status == db::RunStatus::unstable) {
-          store_.record_result(link.run_hash, r);
-          store_.add_event("run_result_kept", "finished while no orchestrator was watching: " + path,
-                           campaign_id, link.run_hash);
-          ++kept;
-          continue;
-        }
-      }
+    if (keep_finished_result(campaign_id, job)) {
+      ++kept;
+      continue;
     }
     store_.fail_or_requeue(link.run_hash, "requeued: the orchestrator that ran it stopped",
                            kAlwaysRequeue);

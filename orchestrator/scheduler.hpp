@@ -52,12 +52,18 @@ class Scheduler {
   // failed), cancelled, or running (stopped; run again to resume).
   db::CampaignStatus run(std::int64_t campaign_id);
 
+  // For an orchestrator starting on a store another one left: records the results that this
+  // campaign's runs left `running` finished (complete result.json of their last attempt) and
+  // returns how many; the other runs are left as they are. run() does this itself.
+  std::int64_t keep_finished_results(std::int64_t campaign_id);
+
  private:
   struct InFlight {
     Job job;
     JobHandle handle;
   };
   void recover(std::int64_t campaign_id);
+  bool keep_finished_result(std::int64_t campaign_id, const Job& job);
   bool launch_next(std::int64_t campaign_id);
   void check_store(std::int64_t campaign_id, bool& cancelling);
   void finish(std::int64_t campaign_id, const FinishedJob& job);

@@ -13,6 +13,7 @@ import os
 import random
 import shutil
 import signal
+import sqlite3
 import subprocess
 import sys
 import tempfile
@@ -84,6 +85,36 @@ def case_server_sigkill(c):
     if rc != 0:
         c.notes.append("serve exited with %s" % rc)
     c.max_extra_attempts = c.injected * s.workers  # the runs in flight at each kill
+    return cid
+
+
+def case_server_frozen_kill(c):
+    """The service frozen (SIGSTOP) while its workers finish, then SIGKILLed: the results they
+    wrote were never recorded. The restarted service must keep them, not compute them again."""
+    points = 6 if c.short else 11
+    spec = function_campaign("faults-frozen-kill", points, delay_s=0.3, replicates=2)
+    s = c.server(workers=3).start()
+    cid = s.submit(spec)
+    total = s.campaign(cid)["total"]
+    rounds = 1 if c.short else 2
+    for k in range(rounds):
+        s.wait_done_runs(cid, int(total * (k + 1) / (rounds + 2)))
+        s.kill(signal.SIGSTOP)
+        time.sleep(1.0)  # every worker in flight finishes and writes its result.json
+        s.kill(signal.SIGKILL)
+        s.wait()
+        c.injected += 1
+        s.start()
+    s.wait_campaign(cid, timeout=300)
+    s.stop()
+    c.max_extra_attempts = c.injected * s.workers
+    c.no_recompute = True
+    conn = sqlite3.connect("file:%s?mode=ro" % c.db, uri=True)
+    kept = conn.execute("SELECT COUNT(*) FROM events WHERE kind = 'run_result_kept'").fetchone()[0]
+    conn.close()
+    c.notes.append("%d finished results kept at restart" % kept)
+    if kept == 0:
+        raise RuntimeError("no finished result was kept at restart")
     return cid
 
 
@@ -198,6 +229,7 @@ class Skip(Exception):
 CASES = [
     ("worker_sigkill", case_worker_sigkill),
     ("server_sigkill", case_server_sigkill),
+    ("server_frozen_kill", case_server_frozen_kill),
     ("server_sigterm", case_server_sigterm),
     ("worker_hang", case_worker_hang),
     ("corrupt_result", case_corrupt_result),
@@ -275,17 +307,17 @@ def main():
         if not row["ok"]:
             failed.append(name)
         if "skipped" in row:
-            print("  %-15s SKIPPED: %s" % (name, row["skipped"]))
+            print("  %-18s SKIPPED: %s" % (name, row["skipped"]))
         elif "runs" in row:
-            print("  %-15s %3d faults injected, %3d runs: %d lost, %d duplicated, %d computed twice, "
+            print("  %-18s %3d faults injected, %3d runs: %d lost, %d duplicated, %d computed twice, "
                   "%d wrong values, %3d extra attempts, integrity %s, %.1f s  %s" % (
                       name, row["faults"], row["runs"], row["lost"], row["duplicated"],
                       row["computed_twice"], row["wrong"], row["extra_attempts"], row["integrity"],
                       row["seconds"], "ok" if row["ok"] else "FAILED: " + "; ".join(row["problems"])))
             for n in row["notes"]:
-                print("  %-15s   %s" % ("", n))
+                print("  %-18s   %s" % ("", n))
         else:
-            print("  %-15s FAILED: %s" % (name, "; ".join(row["problems"])))
+            print("  %-18s FAILED: %s" % (name, "; ".join(row["problems"])))
         sys.stdout.flush()
     if a.json:
         with open(a.json, "w") as f:
