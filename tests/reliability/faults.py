@@ -99,8 +99,14 @@ def case_server_frozen_kill(c):
     rounds = 1 if c.short else 2
     for k in range(rounds):
         s.wait_done_runs(cid, int(total * (k + 1) / (rounds + 2)))
+        deadline = time.time() + 30
+        while not s.workers_now() and time.time() < deadline:
+            time.sleep(0.01)
         s.kill(signal.SIGSTOP)
-        time.sleep(1.0)  # every worker in flight finishes and writes its result.json
+        # Every worker in flight finishes and writes its result.json (a zombie once it exits).
+        deadline = time.time() + 30
+        while s.workers_now() and time.time() < deadline:
+            time.sleep(0.05)
         s.kill(signal.SIGKILL)
         s.wait()
         c.injected += 1
