@@ -124,6 +124,34 @@ def netns_token(binary, tmp):
         subprocess.run(["ip", "netns", "del", ns], capture_output=True)
 
 
+def token_timing(binary, tmp, short):
+    """Wrong tokens that differ from the right one in the first byte and in the last byte,
+    interleaved: the medians are printed (a figure, not asserted: loopback noise dominates)."""
+    print("token comparison time (figure)")
+    token = "timing-token-" + "a" * 40
+    s = Server(binary, os.path.join(tmp, "timing.db"), workers=1, extra=["--token", token]).start()
+    try:
+        first = "b" + token[1:]
+        last = token[:-1] + "b"
+        times = {"first": [], "last": []}
+        n = 100 if short else 400
+        body = b"{}"
+        for i in range(2 * n):
+            which = "first" if i % 2 == 0 else "last"
+            t0 = time.perf_counter()
+            st, _ = s.request("POST", "/api/campaigns", body,
+                              {"Authorization": "Bearer " + (first if which == "first" else last)})
+            times[which].append(time.perf_counter() - t0)
+            if st != 401:
+                check(False, "a wrong token got %d" % st)
+                return
+        med = {k: sorted(v)[len(v) // 2] * 1000 for k, v in times.items()}
+        print("       %d requests each: median %.3f ms (first byte wrong) vs %.3f ms (last byte "
+              "wrong)" % (n, med["first"], med["last"]))
+    finally:
+        s.stop()
+
+
 def traversal(s):
     print("static files: no path traversal")
     targets = [
@@ -228,6 +256,7 @@ def main():
     print("no shell anywhere")
     check(r.returncode == 0, r.stdout.strip().splitlines()[-1] if r.stdout else r.stderr)
     netns_token(binary, tmp)
+    token_timing(binary, tmp, short)
     s = Server(binary, os.path.join(tmp, "sec.db"), workers=1).start()
     try:
         traversal(s)
