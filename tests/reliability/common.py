@@ -17,7 +17,18 @@ import time
 class Server:
     """One `spreadsense serve` process; restartable on the same store."""
 
+    started = []  # every Server, so a failing case can still stop its service
+
+    @classmethod
+    def kill_all(cls):
+        for s in cls.started:
+            if s.alive():
+                s.proc.kill()
+                s.proc.wait()
+        cls.started = []
+
     def __init__(self, binary, db, workers=2, env=None, extra=(), log=None):
+        Server.started.append(self)
         self.binary, self.db, self.workers = binary, db, workers
         self.log = log or db + ".serve.log"
         self.env = dict(os.environ, **(env or {}))

@@ -307,6 +307,7 @@ def main():
             row = dict(case=name, ok=False, problems=["%s: %s" % (type(e).__name__, e)],
                        seconds=round(time.time() - t0, 1))
         finally:
+            Server.kill_all()  # a case that failed midway leaves no service behind
             if getattr(c, "mount", None):
                 subprocess.run(["umount", "-l", c.mount])
         rows.append(row)
