@@ -8,6 +8,7 @@
 #include "db/store.hpp"
 #include "orchestrator/calibrate.hpp"
 #include "orchestrator/campaign_spec.hpp"
+#include "orchestrator/local_executor.hpp"
 #include "orchestrator/scheduler.hpp"
 
 namespace ss::api {
@@ -57,8 +58,19 @@ void CampaignRunner::loop() {
   try {
     store.emplace(options_.db_path);
     // The service holds the database lock, so no other orchestrator owns a running run. Slurm
-    // jobs outlive the service: the scheduler adopts them campaign by campaign instead.
+    // jobs outlive the service: the scheduler adopts them campaign by campaign instead. Local
+    // runs whose worker finished before the last service died keep their result; the rest go
+    // back to the queue.
     const bool keeps_jobs = options_.executor.kind == campaign::ExecutorSettings::Kind::slurm;
+    if (!keeps_jobs) {
+      campaign::LocalExecutor executor(
+          {options_.worker_binary, options_.db_path + ".work", 1, 1, 5.0});
+      campaign::Scheduler scheduler(*store, executor, {});
+      std::int64_t kept = 0;
+      for (const auto& c : store->list_campaigns())
+        if (unfinished(c.status)) kept += scheduler.keep_finished_results(c.id);
+      if (kept > 0) std::cerr << "spreadsense serve: " << kept << " finished results kept\n";
+    }
     const auto requeued = keeps_jobs ? 0 : store->requeue_running();
     if (requeued > 0) {
       store->add_event("service_resumed",
@@ -108,7 +120,10 @@ void CampaignRunner::loop() {
       std::cerr << "spreadsense serve: campaign " << next->id << ": " << e.what() << "\n";
       // A campaign the scheduler cannot run (a store that refuses it, a spec this build no
       // longer reads) is marked failed after a few tries so the others still get their turn.
-      if (++errors[next->id] >= 3) {
+      // A full disk or a busy store is the machine's condition, not the campaign's: it waits.
+      const auto* db_error = dynamic_cast<const db::DbError*>(&e);
+      const bool transient = db_error && (db_error->is_full() || db_error->is_busy());
+      if (!transient && ++errors[next->id] >= 3) {
         try {
           store->add_event("campaign_failed", std::string("scheduler error: ") + e.what(),
                            next->id);

@@ -63,6 +63,12 @@ class Executor {
   // Whether its jobs outlive the orchestrator (Slurm): a stopped scheduler then leaves them
   // running, for the next start to adopt, instead of stopping them.
   virtual bool keeps_jobs_when_stopped() const { return false; }
+  // After an orchestrator restart: where this job's worker writes its result.json, so a run that
+  // finished while no orchestrator was watching keeps its result; empty where it cannot tell.
+  virtual std::string result_path(const Job& job) const {
+    (void)job;
+    return {};
+  }
 };
 
 }  // namespace ss::campaign

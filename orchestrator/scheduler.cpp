@@ -112,11 +112,41 @@ db::RunResult result_from_json(const json& result, double fallback_wall_s) {
 Scheduler::Scheduler(db::Store& store, Executor& executor, SchedulerOptions options)
     : store_(store), executor_(executor), options_(std::move(options)) {}
 
+// A run left running whose worker finished (the result file is written by rename, so it is
+// whole) but whose orchestrator died, or whose result the store refused, before it was
+// recorded: its result is kept rather than the run computed again.
+bool Scheduler::keep_finished_result(std::int64_t campaign_id, const Job& job) {
+  const std::string path = executor_.result_path(job);
+  if (path.empty()) return false;
+  const auto result = read_result(path);
+  if (!result) return false;
+  const db::RunResult r = result_from_json(*result, 0);
+  if (r.status != db::RunStatus::done && r.status != db::RunStatus::unstable) return false;
+  store_.record_result(job.run_hash, r);
+  store_.add_event("run_result_kept", "finished while no orchestrator was watching: " + path,
+                   campaign_id, job.run_hash);
+  return true;
+}
+
+std::int64_t Scheduler::keep_finished_results(std::int64_t campaign_id) {
+  std::int64_t kept = 0;
+  std::set<std::string> seen;
+  for (const auto& link : store_.campaign_runs(campaign_id)) {
+    if (link.status != db::RunStatus::running || !seen.insert(link.run_hash).second) continue;
+    const auto record = store_.get_run(link.run_hash);
+    if (!record || record->run.status != db::RunStatus::running) continue;
+    const Job job{link.run_hash, record->run.scene_json, record->run.attempts,
+                  options_.run_timeout_s};
+    kept += keep_finished_result(campaign_id, job);
+  }
+  return kept;
+}
+
 // Runs this campaign left running when its orchestrator stopped: the executor takes back the
 // ones it still holds; the others are queued again (their attempt is spent, not their result).
 void Scheduler::recover(std::int64_t campaign_id) {
   std::set<std::string> seen;
-  std::int64_t requeued = 0, adopted = 0;
+  std::int64_t requeued = 0, adopted = 0, kept = 0;
   for (const auto& link : store_.campaign_runs(campaign_id)) {
     if (link.status != db::RunStatus::running || !seen.insert(link.run_hash).second) continue;
     const auto record = store_.get_run(link.run_hash);
@@ -127,14 +157,19 @@ void Scheduler::recover(std::int64_t campaign_id) {
       ++adopted;
       continue;
     }
+    if (keep_finished_result(campaign_id, job)) {
+      ++kept;
+      continue;
+    }
     store_.fail_or_requeue(link.run_hash, "requeued: the orchestrator that ran it stopped",
                            kAlwaysRequeue);
     ++requeued;
   }
-  if (requeued + adopted > 0) {
+  if (requeued + adopted + kept > 0) {
     store_.add_event("campaign_resumed",
                      std::to_string(requeued) + " interrupted runs queued again, " +
-                         std::to_string(adopted) + " adopted",
+                         std::to_string(adopted) + " adopted, " + std::to_string(kept) +
+                         " finished results kept",
                      campaign_id);
   }
 }
@@ -193,6 +228,19 @@ void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
     return;
   }
   const std::string attempt = " (attempt " + std::to_string(f.attempt) + ")";
+  // A worker that finished before the stop reached it (exit 0 or 3, a valid result): its result
+  // stands. Queueing it again would compute the run a second time after a restart.
+  if (f.cancelled && f.end == FinishedJob::End::exited && (f.exit_code == 0 || f.exit_code == 3)) {
+    if (const auto result = read_result(f.result_path)) {
+      db::RunResult r = result_from_json(*result, f.wall_s);
+      if (r.status == db::RunStatus::done || r.status == db::RunStatus::unstable) {
+        store_.record_result(f.run_hash, r);
+        if (r.status == db::RunStatus::unstable)
+          store_.add_event("run_unstable", r.reason, campaign_id, f.run_hash);
+        return;
+      }
+    }
+  }
   if (f.cancelled) {
     if (options_.stop && options_.stop->load()) {
       retry(campaign_id, f.run_hash, "requeued: the orchestrator was stopped", kAlwaysRequeue);

@@ -53,3 +53,24 @@ if(NOT SS_ENGINE_ONLY)
   add_test(NAME slurm_cluster COMMAND bash ${PROJECT_SOURCE_DIR}/tests/slurm/run.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(slurm_cluster PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
 endif()
+
+# The reliability suite's short version (tests/reliability/ and tests/fuzz/; README
+# "Reliability and security"): fault injection on a running service, the security checks, and
+# each input parser fuzzed for 15 s (built with clang into build/fuzz).
+if(NOT SS_ENGINE_ONLY AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/reliability/run.sh)
+  add_test(NAME reliability_faults
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reliability/run.sh ${PROJECT_BINARY_DIR} --short)
+  set_tests_properties(reliability_faults PROPERTIES TIMEOUT 600)
+  add_test(NAME reliability_security
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reliability/security.sh ${PROJECT_BINARY_DIR} --short)
+  set_tests_properties(reliability_security PROPERTIES TIMEOUT 300)
+  # Fails on errors under load only; its latency and slowdown figures are printed, not asserted.
+  add_test(NAME reliability_load
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reliability/load.sh ${PROJECT_BINARY_DIR} --short)
+  set_tests_properties(reliability_load PROPERTIES TIMEOUT 600)
+endif()
+if(NOT SS_ENGINE_ONLY AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh)
+  add_test(NAME fuzz_parsers
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh 15 ${PROJECT_BINARY_DIR}/fuzz)
+  set_tests_properties(fuzz_parsers PROPERTIES TIMEOUT 900)
+endif()

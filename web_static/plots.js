@@ -305,6 +305,7 @@ export function fidelityFigures(report, runs, metrics) {
     figures.push({ id: `fidelity:${metric}`, fig: { data, layout } });
   }
   return figures;
+}
 
 // ---------------------------------------------------------------- calibrations
 
