@@ -746,11 +746,22 @@ json preset_spreading(const std::string& name) {
     j["heap_small_large_samples"] = 10;
     j["blade_force_points"] = 100;
   } else if (name == "spreading-quick") {
-    level(1.5, 1.5, 0.4, 0.9, 200.0, 12.0, 2e6, 0.2, 8.0, 5.0);
-    j["heap_sample_range"] = {0.0, 0.55};  // the heap is about 0.6 mm long
-    j["powder"]["d_max_um"] = 50.0;
+    // From the fidelity study (experiments/accuracy, README "Accuracy against time"): per knob
+    // the cheapest setting whose metrics stay within 2 replicate spreads of the finest one
+    // measured, with the overlap criterion of physics.md (< 0.01) met: E 2e7 (2e6 broke the
+    // criterion, 0.024, and changed the OAT conclusions), dt 0.3, a 0.9 mm supply (0.6 moved
+    // D43), d_min 12 um (15 moved RA_attack), the smoke plate, width, d_max, rest and settle.
+    level(0.9, 0.6, 0.15, 0.4, 200.0, 12.0, 2e7, 0.3, 6.0, 3.0);
+    j["powder"]["d_max_um"] = 40.0;
+    j["heap_samples"] = 4;
+    j["heap_sample_range"] = {0.0, 0.4};
+    j["heap_small_large_samples"] = 10;
+    j["blade_force_points"] = 100;
   } else if (name == "spreading-standard") {
-    level(3.0, 3.0, 0.8, 1.8, 250.0, 10.0, 2e6, 0.15, 20.0, 15.0);
+    // The study's modulus and time step (as quick); the money goes into the knobs the study
+    // found to matter, the supply (and plate) length and the truncation of the distribution,
+    // taken beyond the finest levels it measured.
+    level(3.0, 3.0, 0.8, 1.8, 250.0, 10.0, 2e7, 0.3, 20.0, 15.0);
     j["heap_sample_range"] = {0.0, 0.7};
     j["powder"]["d_max_um"] = 60.0;
   } else if (name != "spreading-paper") {
