@@ -44,8 +44,7 @@ export function oatEffectFigures(oat, metrics) {
   const out = [];
   for (const metric of metrics) {
     const byFactor = oat[metric];
-    const sd = report.noise && report.noise[metric] && report.noise[metric].all.std;
-    if (!byFactor || !(sd > 0)) continue;
+    if (!byFactor) continue;
     const groups = new Map();
     for (const name of Object.keys(byFactor)) {
       const { param, contact } = splitFactor(name);

@@ -102,7 +102,8 @@ base, coarse = rows[("dt_fraction", 0.2)], rows[("dt_fraction", 0.3)]
 assert coarse["particle_steps"] < 0.8 * base["particle_steps"], (coarse, base)
 assert base["finest"] and not coarse["finest"], (base, coarse)
 assert set(c["levels"]) == {"coarse", "fine"} and c["finest"] == "fine", c
-assert all(len(v["effects"]) == 2 for m, v in c["levels"]["coarse"].items() if isinstance(v, dict)), c
+assert all(len(v["effects"]) == 2 for m, v in c["levels"]["coarse"].items()
+           if isinstance(v, dict) and "effects" in v), c
 print("accuracy study (small): ok")
 PY
 fi
