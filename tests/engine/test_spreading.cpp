@@ -7,7 +7,6 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <sstream>
 #include <functional>
 #include <string>
@@ -284,10 +283,10 @@ TEST(SpreadingScene, VtkSnapshotsAtRequestedTimesChangeNothing) {
     std::ifstream in(file);
     std::stringstream xml;
     xml << in.rdbuf();
-    std::smatch m;
     const std::string text = xml.str();
-    ASSERT_TRUE(std::regex_search(text, m, std::regex("NumberOfPoints=\"([0-9]+)\"")));
-    const long n = std::stol(m[1].str());
+    const auto at = text.find("NumberOfPoints=\"");
+    ASSERT_NE(at, std::string::npos);
+    const long n = std::stol(text.substr(at + 16));
     // Nothing is removed before the blade pushes powder off the plate's end.
     if (k < 2) {
       EXPECT_EQ(n, r.metrics["particles_generated"].get<long>()) << k;

@@ -4,7 +4,6 @@
 
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -22,12 +21,14 @@ std::string slurp(const std::string& path) {
   return s.str();
 }
 
-// The whitespace-separated numbers of the DataArray named `name`.
+// The whitespace-separated numbers of the DataArray named `name` (plain string search: std::regex
+// trips GCC 12's maybe-uninitialized warning under the sanitizers).
 std::vector<double> data_array(const std::string& xml, const std::string& name) {
-  const std::regex re("<DataArray[^>]*Name=\"" + name + "\"[^>]*>([^<]*)</DataArray>");
-  std::smatch m;
-  if (!std::regex_search(xml, m, re)) return {};
-  std::istringstream in(m[1].str());
+  const auto at = xml.find("Name=\"" + name + "\"");
+  if (at == std::string::npos) return {};
+  const auto open = xml.find('>', at), close = xml.find("</DataArray>", at);
+  if (open == std::string::npos || close == std::string::npos || close < open) return {};
+  std::istringstream in(xml.substr(open + 1, close - open - 1));
   std::vector<double> v;
   for (double x; in >> x;) v.push_back(x);
   return v;
