@@ -35,6 +35,22 @@ def sd(v):
     return math.sqrt(sum((x - m) ** 2 for x in v) / (len(v) - 1))
 
 
+def pooled_sd(groups):
+    """Pooled standard deviation of repeated values: groups are (sd, n) pairs, those with n >= 2
+    count. Returns (sd, degrees of freedom); sd is NaN without any."""
+    groups = [(s, n) for s, n in groups if n >= 2]
+    dof = sum(n - 1 for _, n in groups)
+    ss = sum(s ** 2 * (n - 1) for s, n in groups)
+    return (math.sqrt(ss / dof) if dof else float("nan"), dof)
+
+
+def done_values(point, metric, kinds=None):
+    """The metric's values over the point's finished runs (of the given replicate kinds)."""
+    v = [r["metrics"].get(metric) for r in point["runs"]
+         if r["status"] == "done" and (kinds is None or r["kind"] in kinds)]
+    return [x for x in v if x is not None]
+
+
 def get_path(scene, path):
     o = scene
     for k in path.split("."):
@@ -102,25 +118,11 @@ def analyse(spec, points):
     base_s = by_knob["base"][0]
 
     # Pooled single-run spread per metric over every replicated setting.
-    pooled = {}
-    for m in METRICS:
-        ss, dof = 0.0, 0
-        for p in points.values():
-            g = [r["metrics"].get(m) for r in p["runs"] if r["status"] == "done"]
-            g = [v for v in g if v is not None]
-            if len(g) >= 2:
-                ss += sd(g) ** 2 * (len(g) - 1)
-                dof += len(g) - 1
-        pooled[m] = (math.sqrt(ss / dof) if dof else float("nan"), dof)
+    pooled = {m: pooled_sd((sd(g), len(g)) for g in (done_values(p, m) for p in points.values()))
+              for m in METRICS}
 
     # The D43 profile's single-run spread of d43_rel, pooled over every bin of every setting.
-    ss, dof = 0.0, 0
-    for st in settings:
-        for _, v_sd, n in st["D43"].values():
-            if n >= 2:
-                ss += v_sd ** 2 * (n - 1)
-                dof += n - 1
-    d43_sd = math.sqrt(ss / dof) if dof else float("nan")
+    d43_sd, d43_dof = pooled_sd((v_sd, n) for st in settings for _, v_sd, n in st["D43"].values())
 
     def deviation(a, b, m):
         spread = pooled[m][0]
@@ -162,17 +164,9 @@ def analyse(spec, points):
     # same-state replicate, and with its new generation.
     for m in METRICS:
         for kind in ("same_state", "new_generation"):
-            ss, dof = 0.0, 0
-            for p in points.values():
-                g = [r["metrics"].get(m) for r in p["runs"] if r["status"] == "done"
-                     and r["kind"] in ("none", kind)]
-                g = [v for v in g if v is not None]
-                if len(g) >= 2:
-                    ss += sd(g) ** 2 * (len(g) - 1)
-                    dof += len(g) - 1
-            noise[m]["sd_" + kind] = math.sqrt(ss / dof) if dof else float("nan")
-            noise[m]["dof_" + kind] = dof
-    noise["D43_profile"] = {"sd_pooled_d43_rel": d43_sd, "dof_pooled": dof}
+            groups = (done_values(p, m, ("none", kind)) for p in points.values())
+            noise[m]["sd_" + kind], noise[m]["dof_" + kind] = pooled_sd((sd(g), len(g)) for g in groups)
+    noise["D43_profile"] = {"sd_pooled_d43_rel": d43_sd, "dof_pooled": d43_dof}
     return {"factors": factors, "table": table, "noise": noise}
 
 
