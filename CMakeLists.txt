@@ -15,6 +15,9 @@ option(SS_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SS_ENGINE_ONLY "Build only the engine and its tests (sanitizer job)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# No fused multiply-add contraction: the vectorised contact kernel (AVX2/AVX-512 clones,
+# chosen at run time) must give the same bits as the SSE2 build on any x86-64 machine.
+add_compile_options(-ffp-contract=off)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
   # GCC 12 at -O3 reports false -Wrestrict positives inside std::string (GCC bug 105329).
   add_compile_options(-Wno-restrict)

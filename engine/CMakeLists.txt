@@ -6,3 +6,7 @@ file(GLOB SS_ENGINE_SOURCES CONFIGURE_DEPENDS
 add_library(ss_engine STATIC ${SS_ENGINE_SOURCES})
 target_include_directories(ss_engine PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ss_engine PUBLIC OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
+# The batch contact kernel vectorises only when GCC may evaluate both sides of a select
+# (see engine/contact_batch.cpp); no value changes.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/contact_batch.cpp PROPERTIES
+  COMPILE_OPTIONS "-fno-trapping-math")

@@ -65,26 +65,33 @@ inline ContactResult contact_force(const ContactConstants& c, const Vec3& n, dou
   const double fn_abs = std::fabs(fn);
 
   // Mindlin spring: rotate the old spring into the new tangent plane keeping its length,
-  // then add this step's tangential displacement.
+  // then add this step's tangential displacement. Written branch-free (selects, and
+  // divisions whose denominators are never zero) so the batch kernel vectorises it; the
+  // values are those of the plain if/else form.
   const Vec3 vt = v_rel - n * vn;
   const double xi2 = dot(xi, xi);
-  if (xi2 > 0) {
-    Vec3 p = xi - n * dot(xi, n);
-    const double p2 = dot(p, p);
-    xi = p2 > 0 ? p * std::sqrt(xi2 / p2) : Vec3{};
-  }
+  const Vec3 p = xi - n * dot(xi, n);
+  const double p2 = dot(p, p);
+  const double keep = std::sqrt(xi2 / (p2 > 0 ? p2 : 1.0));
+  const bool rotate = xi2 > 0, degenerate = !(p2 > 0);
+  xi = Vec3{rotate ? (degenerate ? 0.0 : p.x * keep) : xi.x,
+            rotate ? (degenerate ? 0.0 : p.y * keep) : xi.y,
+            rotate ? (degenerate ? 0.0 : p.z * keep) : xi.z};
   xi += vt * dt;
   const double k_t = 8.0 * c.G_eff * a;
   const double eta_t = c.damp * sqrt_sn_m * c.shear_ratio;  // 2 sqrt(5/6) beta sqrt(S_t m*)
   Vec3 ft = -(xi * k_t) - vt * eta_t;
   const double ft2 = dot(ft, ft);
   const double limit = c.mu_sl * fn_abs;
-  if (ft2 > limit * limit) {
-    // Sliding: cap the force and make the spring carry exactly the capped force, so it
-    // does not keep growing while the contact slides.
-    ft = ft2 > 0 ? ft * (limit / std::sqrt(ft2)) : Vec3{};
-    xi = ft * (-1.0 / k_t);
-  }
+  // Sliding: cap the force and make the spring carry exactly the capped force, so it
+  // does not keep growing while the contact slides (ft2 > limit^2 >= 0 implies ft2 > 0).
+  const bool slide = ft2 > limit * limit;
+  const double cap = limit / std::sqrt(slide ? ft2 : 1.0);
+  const double inv_kt = -1.0 / (k_t != 0 ? k_t : 1.0);
+  const Vec3 ft_cap = ft * cap;
+  ft = Vec3{slide ? ft_cap.x : ft.x, slide ? ft_cap.y : ft.y, slide ? ft_cap.z : ft.z};
+  const Vec3 xi_cap = ft * inv_kt;
+  xi = Vec3{slide ? xi_cap.x : xi.x, slide ? xi_cap.y : xi.y, slide ? xi_cap.z : xi.z};
   return {n * (-fn) + ft, ft, fn_abs, fn};
 }
 

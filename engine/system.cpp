@@ -288,7 +288,13 @@ void System::build_lists() {
     }
   });
   std::vector<int64_t> off(n + 1, 0);
-  for (size_t i = 0; i < n; ++i) off[i + 1] = off[i] + counts[i];
+  int64_t longest_row = 0;
+  for (size_t i = 0; i < n; ++i) off[i + 1] = off[i] + counts[i], longest_row = std::max(longest_row, counts[i]);
+  // A batch takes whole rows until it holds kPairBatch contacts: room for one more row.
+  batches_.resize(static_cast<size_t>(cfg_.threads));
+  for (auto& b : batches_)
+    if (b.capacity() < kPairBatch + static_cast<size_t>(longest_row))
+      b.resize(kPairBatch + static_cast<size_t>(longest_row));
   std::vector<int32_t> idx;
   idx.reserve(static_cast<size_t>(off[n]));
   for (auto& blk : blocks) idx.insert(idx.end(), blk.begin(), blk.end());
@@ -439,53 +445,98 @@ void System::forces(bool kick) {
     std::fill(fx, fx + n, 0.0), std::fill(fy, fy + n, 0.0), std::fill(fz, fz + n, 0.0);
     std::fill(tx, tx + n, 0.0), std::fill(ty, ty + n, 0.0), std::fill(tz, tz + n, 0.0);
     if constexpr (kRolling) std::fill(rl, rl + n, 0.0);
+    // Pair contacts, in chunks of whole rows of the half list: (1) detect, branch-free:
+    // every entry's index is written to the batch, only overlapping pairs advance it;
+    // (2) gather the state the contact law needs, then clear the history of the chunk's
+    // entries (contacts get theirs back in (4), entries out of contact end theirs);
+    // (3) evaluate the batch (vectorised, engine/contact_batch.cpp); (4) accumulate in list
+    // order, so sums are those of a plain loop over the list. Each thread takes a fixed
+    // block of rows, so results are deterministic for a given thread count.
+    PairBatch& B = batches_[static_cast<size_t>(t)];
+    int64_t* const BE = B.entry.data();
+    int32_t* const BI = B.i.data();
+    const double* const Xl = X;
+    const double* const Yl = Y;
+    const double* const Zl = Z;
+    const double* const Rl = R;
+    const int32_t* const idxl = idx;
+    const double pxl = px, pyl = py, pzl = pz, hxl = hx, hyl = hy, hzl = hz;
+    const size_t row_end = n * static_cast<size_t>(t + 1) / static_cast<size_t>(nt);
+    size_t row = n * static_cast<size_t>(t) / static_cast<size_t>(nt);
     double max_ov = 0;
     size_t contacts = 0;
-#pragma omp for schedule(static)
-    for (size_t i = 0; i < n; ++i) {
-      const double xi = X[i], yi = Y[i], zi = Z[i], ri = R[i], mi = M[i];
-      const Vec3 vi{VX[i], VY[i], VZ[i]}, wi{WX[i], WY[i], WZ[i]};
+    while (row < row_end) {
+      size_t m = 0;
+      const int64_t first_entry = off[row];
+      for (; row < row_end && m < kPairBatch; ++row) {
+        const double xi = Xl[row], yi = Yl[row], zi = Zl[row], ri = Rl[row];
+        const int64_t kend = off[row + 1];
+        for (int64_t k = off[row]; k < kend; ++k) {
+          const int32_t j = idxl[k];
+          const double dx = min_image(Xl[j] - xi, pxl, hxl);
+          const double dy = min_image(Yl[j] - yi, pyl, hyl);
+          const double dz = min_image(Zl[j] - zi, pzl, hzl);
+          const double rs = ri + Rl[j];
+          BE[m] = k, BI[m] = static_cast<int32_t>(row);
+          m += dx * dx + dy * dy + dz * dz < rs * rs ? 1 : 0;
+        }
+      }
+      const int64_t last_entry = off[row];
+      B.n = m;
+      for (size_t q = 0; q < m; ++q) {
+        const size_t i = static_cast<size_t>(BI[q]), k = static_cast<size_t>(BE[q]);
+        const size_t j = static_cast<size_t>(idxl[k]);
+        B.j[q] = static_cast<int32_t>(j);
+        B.dx[q] = min_image(Xl[j] - Xl[i], pxl, hxl);
+        B.dy[q] = min_image(Yl[j] - Yl[i], pyl, hyl);
+        B.dz[q] = min_image(Zl[j] - Zl[i], pzl, hzl);
+        B.ri[q] = Rl[i], B.rj[q] = Rl[j];
+        B.mi[q] = M[i], B.mj[q] = M[j];
+        B.vx[q] = VX[i] - VX[j], B.vy[q] = VY[i] - VY[j], B.vz[q] = VZ[i] - VZ[j];
+        B.wix[q] = WX[i], B.wiy[q] = WY[i], B.wiz[q] = WZ[i];
+        B.wjx[q] = WX[j], B.wjy[q] = WY[j], B.wjz[q] = WZ[j];
+        B.hx[q] = HX[k], B.hy[q] = HY[k], B.hz[q] = HZ[k];
+      }
+      std::fill(HX + first_entry, HX + last_entry, 0.0);
+      std::fill(HY + first_entry, HY + last_entry, 0.0);
+      std::fill(HZ + first_entry, HZ + last_entry, 0.0);
+      max_ov = std::max(max_ov, evaluate_pair_batch(cc, kAdhesion, dt, B));
+      contacts += m;
+      int32_t cur = -1;
       Vec3 fi{}, ti{};
       double rolli = 0;
-      for (int64_t k = off[i]; k < off[i + 1]; ++k) {
-        const size_t j = static_cast<size_t>(idx[k]);
-        const double dx = min_image(X[j] - xi, px, hx);
-        const double dy = min_image(Y[j] - yi, py, hy);
-        const double dz = min_image(Z[j] - zi, pz, hz);
-        const double rj = R[j], rs = ri + rj;
-        const double d2 = dx * dx + dy * dy + dz * dz;
-        if (d2 >= rs * rs) {
-          HX[k] = 0.0, HY[k] = 0.0, HZ[k] = 0.0;  // contact broken: history ends
-          continue;
+      auto flush = [&]() {
+        if (cur < 0) return;
+        const size_t i = static_cast<size_t>(cur);
+        fx[i] += fi.x, fy[i] += fi.y, fz[i] += fi.z;
+        tx[i] += ti.x, ty[i] += ti.y, tz[i] += ti.z;
+        if constexpr (kRolling) rl[i] += rolli;
+      };
+      const int32_t* const BJ = B.j.data();
+      for (size_t q = 0; q < m; ++q) {
+        const size_t j = static_cast<size_t>(BJ[q]), k = static_cast<size_t>(BE[q]);
+        HX[k] = B.hx[q], HY[k] = B.hy[q], HZ[k] = B.hz[q];
+        if (BI[q] != cur) {
+          flush();
+          cur = BI[q], fi = Vec3{}, ti = Vec3{}, rolli = 0;
         }
-        const double d = std::sqrt(d2);
-        const double inv_d = d > 0 ? 1.0 / d : 0.0;
-        const Vec3 nrm = d > 0 ? Vec3{dx * inv_d, dy * inv_d, dz * inv_d} : Vec3{0, 0, 1};
-        const double delta = rs - d;
-        const double rci = ri - 0.5 * delta, rcj = rj - 0.5 * delta;  // lever arms, sum = d
-        const Vec3 vj{VX[j], VY[j], VZ[j]}, wj{WX[j], WY[j], WZ[j]};
-        const Vec3 vrel = (vi - vj) + cross(wi * rci + wj * rcj, nrm);
-        Vec3 hist{HX[k], HY[k], HZ[k]};
-        const ContactResult res = contact_force<kAdhesion>(
-            cc, nrm, delta, ri * rj / rs, mi * M[j] / (mi + M[j]), vrel, hist, dt);
-        HX[k] = hist.x, HY[k] = hist.y, HZ[k] = hist.z;
-        const Vec3 tq = cross(nrm, res.tangential);
-        fi += res.force;
+        const Vec3 f{B.fx[q], B.fy[q], B.fz[q]}, tq{B.qx[q], B.qy[q], B.qz[q]};
+        const double rci = B.rci[q], rcj = B.rcj[q];
+        fi += f;
         ti += tq * rci;
-        fx[j] -= res.force.x, fy[j] -= res.force.y, fz[j] -= res.force.z;
+        fx[j] -= f.x, fy[j] -= f.y, fz[j] -= f.z;
         tx[j] += tq.x * rcj, ty[j] += tq.y * rcj, tz[j] += tq.z * rcj;
         if constexpr (kRolling) {
-          rolli += cc.mu_ro * res.fn_abs * ri;
-          rl[j] += cc.mu_ro * res.fn_abs * rj;
+          rolli += cc.mu_ro * B.fn[q] * B.ri[q];
+          rl[j] += cc.mu_ro * B.fn[q] * B.rj[q];
         }
-        max_ov = std::max(max_ov, delta / (2.0 * std::min(ri, rj)));
-        ++contacts;
       }
-      fx[i] += fi.x, fy[i] += fi.y, fz[i] += fi.z;
-      tx[i] += ti.x, ty[i] += ti.y, tz[i] += ti.z;
-      if constexpr (kRolling) rl[i] += rolli;
+      flush();
     }
-    // (implicit barrier) Reduce the thread buffers in thread order, add gravity.
+    if (nt > 1) {
+#pragma omp barrier
+    }
+    // Reduce the thread buffers in thread order, add gravity.
     if (nt > 1) {
 #pragma omp for schedule(static)
       for (size_t i = 0; i < n; ++i) {
@@ -718,6 +769,7 @@ size_t System::memory_bytes() const {
   for (const auto& tb : tbuf_)
     for (const auto* v : {&tb.fx, &tb.fy, &tb.fz, &tb.tx, &tb.ty, &tb.tz, &tb.roll}) b += bytes(*v);
   for (const auto& wl : wall_lists_) b += bytes(wl.index) + bytes(wl.hx) + bytes(wl.hy) + bytes(wl.hz);
+  for (const auto& pb : batches_) b += pb.bytes();
   return b;
 }
 

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/contact_batch.hpp"
 #include "engine/contact_law.hpp"
 #include "engine/material.hpp"
 #include "engine/vec3.hpp"
@@ -68,6 +69,9 @@ class System {
   // Systems at least this large sort their particles along the cell grid once at set-up
   // (neighbours close in memory); smaller ones keep the order particles were added in.
   static constexpr size_t kSortMinParticles = 1024;
+  // Contacts evaluated per batch of the pair kernel (whole rows of the list are added
+  // until the batch holds at least this many).
+  static constexpr size_t kPairBatch = 512;
   // Systems smaller than this step on one thread (a team costs more than it saves).
   static constexpr size_t kParallelMinParticles = 2000;
   System() = default;
@@ -160,6 +164,7 @@ class System {
     std::vector<double> fx, fy, fz, tx, ty, tz, roll;
   };
   std::vector<ThreadBuffer> tbuf_;
+  std::vector<PairBatch> batches_;  // per thread, kPairBatch + the longest list row
 
   void (System::*force_kernel_)(bool) = nullptr;
   std::vector<void (System::*)(size_t, int)> wall_kernels_;
