@@ -1,5 +1,7 @@
 #include "engine/scene.hpp"
 
+#include "engine/contact_batch.hpp"
+
 #include <sys/resource.h>
 
 #include <chrono>
@@ -178,6 +180,7 @@ void finish_result(Result& res, const System& sys, double wall_s, int64_t steps)
   res.timings["dt_s"] = sys.dt();
   res.timings["particle_steps_per_s"] = wall_s > 0 ? n * static_cast<double>(steps) / wall_s : 0.0;
   res.timings["kernel"] = sys.kernel_name();
+  res.timings["simd"] = pair_batch_isa();
   res.timings["threads"] = sys.config().threads;
   res.metrics["max_overlap_ratio"] = sys.max_overlap_ratio_seen();
   if (res.status != RunStatus::Ok) {

@@ -28,7 +28,29 @@ void run_team(int nt, F&& body) {
     body();
   }
 }
+// Adds per-contact contributions to both particles of each pair, in list order: on_i(q) is
+// summed over the contacts of a row and then added to particle i (as a plain loop over the
+// list with a per-row accumulator does), on_j(q) is added to particle j at once.
+template <class OnI, class OnJ>
+inline void accumulate_rows(size_t m, const int32_t* BI, const int32_t* BJ, double* ax, double* ay,
+                            double* az, OnI&& on_i, OnJ&& on_j) {
+  int32_t cur = -1;
+  double sx = 0, sy = 0, sz = 0;
+  for (size_t q = 0; q < m; ++q) {
+    if (BI[q] != cur) {
+      if (cur >= 0) ax[cur] += sx, ay[cur] += sy, az[cur] += sz;
+      cur = BI[q], sx = 0, sy = 0, sz = 0;
+    }
+    const Vec3 a = on_i(q);
+    sx += a.x, sy += a.y, sz += a.z;
+    const Vec3 b = on_j(q);
+    const int32_t j = BJ[q];
+    ax[j] += b.x, ay[j] += b.y, az[j] += b.z;
+  }
+  if (cur >= 0) ax[cur] += sx, ay[cur] += sy, az[cur] += sz;
+}
 }  // namespace
+
 
 const char* run_status_name(RunStatus s) {
   switch (s) {
@@ -154,7 +176,10 @@ void System::initialize() {
   wall_lists_.assign(walls_.size(), WallList{});
   nb_offset_.assign(n + 1, 0);
   nb_index_.clear();
+  ct_offset_.clear();
+  ct_index_.clear();
   hx_.clear(), hy_.clear(), hz_.clear();
+  margin_ = 0.25 * cfg_.skin;
   initialized_ = true;
   build_lists();
   (this->*force_kernel_)(false);
@@ -288,38 +313,13 @@ void System::build_lists() {
     }
   });
   std::vector<int64_t> off(n + 1, 0);
-  int64_t longest_row = 0;
-  for (size_t i = 0; i < n; ++i) off[i + 1] = off[i] + counts[i], longest_row = std::max(longest_row, counts[i]);
-  // A batch takes whole rows until it holds kPairBatch contacts: room for one more row.
-  batches_.resize(static_cast<size_t>(cfg_.threads));
-  for (auto& b : batches_)
-    if (b.capacity() < kPairBatch + static_cast<size_t>(longest_row))
-      b.resize(kPairBatch + static_cast<size_t>(longest_row));
+  for (size_t i = 0; i < n; ++i) off[i + 1] = off[i] + counts[i];
   std::vector<int32_t> idx;
   idx.reserve(static_cast<size_t>(off[n]));
   for (auto& blk : blocks) idx.insert(idx.end(), blk.begin(), blk.end());
-  // Carry the tangential history of pairs present in both lists (both sorted by j).
-  std::vector<double> hx(idx.size(), 0.0), hy(idx.size(), 0.0), hz(idx.size(), 0.0);
-  const bool have_old = nb_offset_.size() == n + 1 && !nb_index_.empty();
-  if (have_old) {
-    run_team(nt, [&]() {
-#pragma omp for schedule(static)
-    for (size_t i = 0; i < n; ++i) {
-      int64_t a = nb_offset_[i], ae = nb_offset_[i + 1];
-      for (int64_t k = off[i]; k < off[i + 1]; ++k) {
-        while (a < ae && nb_index_[static_cast<size_t>(a)] < idx[static_cast<size_t>(k)]) ++a;
-        if (a < ae && nb_index_[static_cast<size_t>(a)] == idx[static_cast<size_t>(k)]) {
-          hx[static_cast<size_t>(k)] = hx_[static_cast<size_t>(a)];
-          hy[static_cast<size_t>(k)] = hy_[static_cast<size_t>(a)];
-          hz[static_cast<size_t>(k)] = hz_[static_cast<size_t>(a)];
-        }
-      }
-    }
-    });
-  }
   nb_offset_ = std::move(off);
   nb_index_ = std::move(idx);
-  hx_ = std::move(hx), hy_ = std::move(hy), hz_ = std::move(hz);
+  filter_candidates();
 
   // Wall lists: particles within skin of each active wall, history carried over.
   wall_pos0_.assign(walls_.size(), Vec3{});
@@ -348,6 +348,69 @@ void System::build_lists() {
   x0_ = p_.x, y0_ = p_.y, z0_ = p_.z;
   max_disp_ = 0;
   ++rebuilds_;
+}
+
+void System::filter_candidates() {
+  // Candidates: list entries closer than R_i + R_j + margin. History carries over from the
+  // previous candidates (both sorted by j within a row); a pair that is no longer a
+  // candidate is out of contact now (its gap exceeds the margin), so its history ends.
+  const size_t n = p_.size();
+  const int nt = threads_for(n);
+  const bool have_old = ct_offset_.size() == n + 1;
+  std::vector<int64_t> counts(n, 0);
+  struct Block {
+    std::vector<int32_t> j;
+    std::vector<double> hx, hy, hz;
+  };
+  std::vector<Block> blocks(static_cast<size_t>(nt));
+  const double margin = margin_;
+  run_team(nt, [&]() {
+    const int t = omp_get_thread_num();
+    const size_t b = n * static_cast<size_t>(t) / static_cast<size_t>(nt);
+    const size_t e = n * static_cast<size_t>(t + 1) / static_cast<size_t>(nt);
+    Block& out = blocks[static_cast<size_t>(t)];
+    for (size_t i = b; i < e; ++i) {
+      int64_t a = have_old ? ct_offset_[i] : 0;
+      const int64_t ae = have_old ? ct_offset_[i + 1] : 0;
+      const size_t before = out.j.size();
+      for (int64_t k = nb_offset_[i]; k < nb_offset_[i + 1]; ++k) {
+        const int32_t j = nb_index_[static_cast<size_t>(k)];
+        const Vec3 d = separation(i, static_cast<size_t>(j));
+        const double cut = p_.r[i] + p_.r[static_cast<size_t>(j)] + margin;
+        if (!(dot(d, d) < cut * cut)) continue;
+        while (a < ae && ct_index_[static_cast<size_t>(a)] < j) ++a;
+        const bool keep = a < ae && ct_index_[static_cast<size_t>(a)] == j;
+        out.j.push_back(j);
+        out.hx.push_back(keep ? hx_[static_cast<size_t>(a)] : 0.0);
+        out.hy.push_back(keep ? hy_[static_cast<size_t>(a)] : 0.0);
+        out.hz.push_back(keep ? hz_[static_cast<size_t>(a)] : 0.0);
+      }
+      counts[i] = static_cast<int64_t>(out.j.size() - before);
+    }
+  });
+  std::vector<int64_t> off(n + 1, 0);
+  int64_t longest_row = 0;
+  for (size_t i = 0; i < n; ++i) off[i + 1] = off[i] + counts[i], longest_row = std::max(longest_row, counts[i]);
+  std::vector<int32_t> idx;
+  std::vector<double> hx, hy, hz;
+  idx.reserve(static_cast<size_t>(off[n]));
+  hx.reserve(static_cast<size_t>(off[n])), hy.reserve(static_cast<size_t>(off[n])), hz.reserve(static_cast<size_t>(off[n]));
+  for (const Block& blk : blocks) {
+    idx.insert(idx.end(), blk.j.begin(), blk.j.end());
+    hx.insert(hx.end(), blk.hx.begin(), blk.hx.end());
+    hy.insert(hy.end(), blk.hy.begin(), blk.hy.end());
+    hz.insert(hz.end(), blk.hz.begin(), blk.hz.end());
+  }
+  ct_offset_ = std::move(off);
+  ct_index_ = std::move(idx);
+  hx_ = std::move(hx), hy_ = std::move(hy), hz_ = std::move(hz);
+  // A batch takes whole rows until it holds kPairBatch contacts: room for one more row.
+  batches_.resize(static_cast<size_t>(cfg_.threads));
+  for (auto& pb : batches_)
+    if (pb.capacity() < kPairBatch + static_cast<size_t>(longest_row))
+      pb.resize(kPairBatch + static_cast<size_t>(longest_row));
+  margin_moved_ = 0;
+  ++filters_;
 }
 
 void System::sort_spatially() {
@@ -420,8 +483,8 @@ void System::forces(bool kick) {
   const double* WZ = p_.wz.data();
   const double* R = p_.r.data();
   const double* M = p_.m.data();
-  const int64_t* off = nb_offset_.data();
-  const int32_t* idx = nb_index_.data();
+  const int64_t* off = ct_offset_.data();
+  const int32_t* idx = ct_index_.data();
   double* HX = hx_.data();
   double* HY = hy_.data();
   double* HZ = hz_.data();
@@ -445,21 +508,15 @@ void System::forces(bool kick) {
     std::fill(fx, fx + n, 0.0), std::fill(fy, fy + n, 0.0), std::fill(fz, fz + n, 0.0);
     std::fill(tx, tx + n, 0.0), std::fill(ty, ty + n, 0.0), std::fill(tz, tz + n, 0.0);
     if constexpr (kRolling) std::fill(rl, rl + n, 0.0);
-    // Pair contacts, in chunks of whole rows of the half list: (1) detect, branch-free:
-    // every entry's index is written to the batch, only overlapping pairs advance it;
-    // (2) gather the state the contact law needs, then clear the history of the chunk's
-    // entries (contacts get theirs back in (4), entries out of contact end theirs);
-    // (3) evaluate the batch (vectorised, engine/contact_batch.cpp); (4) accumulate in list
-    // order, so sums are those of a plain loop over the list. Each thread takes a fixed
-    // block of rows, so results are deterministic for a given thread count.
+    // Pair contacts, in chunks of whole rows of the candidate list: (1) detect, branch-free:
+    // every candidate's geometry is written to the batch, only overlapping pairs advance
+    // it; (2) gather the state the contact law needs, then clear the history of the chunk's
+    // candidates (contacts get theirs back in (4), the others are out of contact); (3)
+    // evaluate the batch (vectorised, engine/contact_batch.cpp); (4) accumulate in list
+    // order, so every sum is that of a plain loop over the list. Each thread takes a fixed
+    // block of rows, so results are deterministic for a given thread count. The passes are
+    // split by the arrays they touch so that their pointers stay in registers.
     PairBatch& B = batches_[static_cast<size_t>(t)];
-    int64_t* const BE = B.entry.data();
-    int32_t* const BI = B.i.data();
-    const double* const Xl = X;
-    const double* const Yl = Y;
-    const double* const Zl = Z;
-    const double* const Rl = R;
-    const int32_t* const idxl = idx;
     const double pxl = px, pyl = py, pzl = pz, hxl = hx, hyl = hy, hzl = hz;
     const size_t row_end = n * static_cast<size_t>(t + 1) / static_cast<size_t>(nt);
     size_t row = n * static_cast<size_t>(t) / static_cast<size_t>(nt);
@@ -468,70 +525,121 @@ void System::forces(bool kick) {
     while (row < row_end) {
       size_t m = 0;
       const int64_t first_entry = off[row];
-      for (; row < row_end && m < kPairBatch; ++row) {
-        const double xi = Xl[row], yi = Yl[row], zi = Zl[row], ri = Rl[row];
-        const int64_t kend = off[row + 1];
-        for (int64_t k = off[row]; k < kend; ++k) {
-          const int32_t j = idxl[k];
-          const double dx = min_image(Xl[j] - xi, pxl, hxl);
-          const double dy = min_image(Yl[j] - yi, pyl, hyl);
-          const double dz = min_image(Zl[j] - zi, pzl, hzl);
-          const double rs = ri + Rl[j];
-          BE[m] = k, BI[m] = static_cast<int32_t>(row);
-          m += dx * dx + dy * dy + dz * dz < rs * rs ? 1 : 0;
+      {
+        int64_t* const BE = B.entry.data();
+        int32_t* const BI = B.i.data();
+        int32_t* const BJ = B.j.data();
+        double* const BDX = B.dx.data();
+        double* const BDY = B.dy.data();
+        double* const BDZ = B.dz.data();
+        double* const BRI = B.ri.data();
+        double* const BRJ = B.rj.data();
+        const double* const Xl = X;
+        const double* const Yl = Y;
+        const double* const Zl = Z;
+        const double* const Rl = R;
+        const int32_t* const idxl = idx;
+        for (; row < row_end && m < kPairBatch; ++row) {
+          const double xi = Xl[row], yi = Yl[row], zi = Zl[row], ri = Rl[row];
+          const int64_t kend = off[row + 1];
+          for (int64_t k = off[row]; k < kend; ++k) {
+            const int32_t j = idxl[k];
+            const double dx = min_image(Xl[j] - xi, pxl, hxl);
+            const double dy = min_image(Yl[j] - yi, pyl, hyl);
+            const double dz = min_image(Zl[j] - zi, pzl, hzl);
+            const double rj = Rl[j], rs = ri + rj;
+            BE[m] = k, BI[m] = static_cast<int32_t>(row), BJ[m] = j;
+            BDX[m] = dx, BDY[m] = dy, BDZ[m] = dz, BRI[m] = ri, BRJ[m] = rj;
+            m += dx * dx + dy * dy + dz * dz < rs * rs ? 1 : 0;
+          }
         }
       }
       const int64_t last_entry = off[row];
       B.n = m;
-      for (size_t q = 0; q < m; ++q) {
-        const size_t i = static_cast<size_t>(BI[q]), k = static_cast<size_t>(BE[q]);
-        const size_t j = static_cast<size_t>(idxl[k]);
-        B.j[q] = static_cast<int32_t>(j);
-        B.dx[q] = min_image(Xl[j] - Xl[i], pxl, hxl);
-        B.dy[q] = min_image(Yl[j] - Yl[i], pyl, hyl);
-        B.dz[q] = min_image(Zl[j] - Zl[i], pzl, hzl);
-        B.ri[q] = Rl[i], B.rj[q] = Rl[j];
-        B.mi[q] = M[i], B.mj[q] = M[j];
-        B.vx[q] = VX[i] - VX[j], B.vy[q] = VY[i] - VY[j], B.vz[q] = VZ[i] - VZ[j];
-        B.wix[q] = WX[i], B.wiy[q] = WY[i], B.wiz[q] = WZ[i];
-        B.wjx[q] = WX[j], B.wjy[q] = WY[j], B.wjz[q] = WZ[j];
-        B.hx[q] = HX[k], B.hy[q] = HY[k], B.hz[q] = HZ[k];
+      const int32_t* const BI = B.i.data();
+      const int32_t* const BJ = B.j.data();
+      const int64_t* const BE = B.entry.data();
+      {
+        double* const bm_i = B.mi.data();
+        double* const bm_j = B.mj.data();
+        double* const bvx = B.vx.data();
+        double* const bvy = B.vy.data();
+        double* const bvz = B.vz.data();
+        for (size_t q = 0; q < m; ++q) {
+          const size_t i = static_cast<size_t>(BI[q]), j = static_cast<size_t>(BJ[q]);
+          bm_i[q] = M[i], bm_j[q] = M[j];
+          bvx[q] = VX[i] - VX[j], bvy[q] = VY[i] - VY[j], bvz[q] = VZ[i] - VZ[j];
+        }
+      }
+      {
+        double* const b0 = B.wix.data();
+        double* const b1 = B.wiy.data();
+        double* const b2 = B.wiz.data();
+        double* const b3 = B.wjx.data();
+        double* const b4 = B.wjy.data();
+        double* const b5 = B.wjz.data();
+        for (size_t q = 0; q < m; ++q) {
+          const size_t i = static_cast<size_t>(BI[q]), j = static_cast<size_t>(BJ[q]);
+          b0[q] = WX[i], b1[q] = WY[i], b2[q] = WZ[i];
+          b3[q] = WX[j], b4[q] = WY[j], b5[q] = WZ[j];
+        }
+      }
+      {
+        double* const b0 = B.hx.data();
+        double* const b1 = B.hy.data();
+        double* const b2 = B.hz.data();
+        for (size_t q = 0; q < m; ++q) {
+          const size_t k = static_cast<size_t>(BE[q]);
+          b0[q] = HX[k], b1[q] = HY[k], b2[q] = HZ[k];
+        }
       }
       std::fill(HX + first_entry, HX + last_entry, 0.0);
       std::fill(HY + first_entry, HY + last_entry, 0.0);
       std::fill(HZ + first_entry, HZ + last_entry, 0.0);
       max_ov = std::max(max_ov, evaluate_pair_batch(cc, kAdhesion, dt, B));
       contacts += m;
-      int32_t cur = -1;
-      Vec3 fi{}, ti{};
-      double rolli = 0;
-      auto flush = [&]() {
-        if (cur < 0) return;
-        const size_t i = static_cast<size_t>(cur);
-        fx[i] += fi.x, fy[i] += fi.y, fz[i] += fi.z;
-        tx[i] += ti.x, ty[i] += ti.y, tz[i] += ti.z;
-        if constexpr (kRolling) rl[i] += rolli;
-      };
-      const int32_t* const BJ = B.j.data();
-      for (size_t q = 0; q < m; ++q) {
-        const size_t j = static_cast<size_t>(BJ[q]), k = static_cast<size_t>(BE[q]);
-        HX[k] = B.hx[q], HY[k] = B.hy[q], HZ[k] = B.hz[q];
-        if (BI[q] != cur) {
-          flush();
-          cur = BI[q], fi = Vec3{}, ti = Vec3{}, rolli = 0;
-        }
-        const Vec3 f{B.fx[q], B.fy[q], B.fz[q]}, tq{B.qx[q], B.qy[q], B.qz[q]};
-        const double rci = B.rci[q], rcj = B.rcj[q];
-        fi += f;
-        ti += tq * rci;
-        fx[j] -= f.x, fy[j] -= f.y, fz[j] -= f.z;
-        tx[j] += tq.x * rcj, ty[j] += tq.y * rcj, tz[j] += tq.z * rcj;
-        if constexpr (kRolling) {
-          rolli += cc.mu_ro * B.fn[q] * B.ri[q];
-          rl[j] += cc.mu_ro * B.fn[q] * B.rj[q];
+      {
+        const double* const b0 = B.hx.data();
+        const double* const b1 = B.hy.data();
+        const double* const b2 = B.hz.data();
+        for (size_t q = 0; q < m; ++q) {
+          const size_t k = static_cast<size_t>(BE[q]);
+          HX[k] = b0[q], HY[k] = b1[q], HZ[k] = b2[q];
         }
       }
-      flush();
+      // Force on i: +F (summed over the row, then added); on j: -F.
+      const double* const bfx = B.fx.data();
+      const double* const bfy = B.fy.data();
+      const double* const bfz = B.fz.data();
+      accumulate_rows(m, BI, BJ, fx, fy, fz,
+                      [&](size_t q) { return Vec3{bfx[q], bfy[q], bfz[q]}; },
+                      [&](size_t q) { return Vec3{-bfx[q], -bfy[q], -bfz[q]}; });
+      // Torques: (n x F_t) times each lever arm.
+      const double* const bqx = B.qx.data();
+      const double* const bqy = B.qy.data();
+      const double* const bqz = B.qz.data();
+      const double* const brci = B.rci.data();
+      const double* const brcj = B.rcj.data();
+      accumulate_rows(m, BI, BJ, tx, ty, tz,
+                      [&](size_t q) { return Vec3{bqx[q], bqy[q], bqz[q]} * brci[q]; },
+                      [&](size_t q) { return Vec3{bqx[q] * brcj[q], bqy[q] * brcj[q], bqz[q] * brcj[q]}; });
+      if constexpr (kRolling) {
+        // Rolling capacity mu_ro |F_n| R of each contact, on both particles.
+        const double* const bfn = B.fn.data();
+        const double* const bri = B.ri.data();
+        const double* const brj = B.rj.data();
+        int32_t cur = -1;
+        double rolli = 0;
+        for (size_t q = 0; q < m; ++q) {
+          if (BI[q] != cur) {
+            if (cur >= 0) rl[cur] += rolli;
+            cur = BI[q], rolli = 0;
+          }
+          rolli += cc.mu_ro * bfn[q] * bri[q];
+          rl[BJ[q]] += cc.mu_ro * bfn[q] * brj[q];
+        }
+        if (cur >= 0) rl[cur] += rolli;
+      }
     }
     if (nt > 1) {
 #pragma omp barrier
@@ -699,7 +807,10 @@ void System::step() {
     return;
   }
   max_disp_ = std::sqrt(disp2);
+  // No particle moved more than the largest speed times dt in this step.
+  margin_moved_ += std::sqrt(vmax2) * dt;
   if (needs_rebuild()) build_lists();
+  else if (2.0 * margin_moved_ > 0.999 * margin_) filter_candidates();
   (this->*force_kernel_)(true);
   if (!(last_overlap_ <= cfg_.overlap_abort)) {
     set_status(RunStatus::Unstable,
@@ -764,8 +875,8 @@ size_t System::memory_bytes() const {
                         &p_.fx, &p_.fy, &p_.fz, &p_.tx, &p_.ty, &p_.tz, &p_.r, &p_.m, &p_.inv_m,
                         &p_.inv_I, &p_.roll, &x0_, &y0_, &z0_})
     b += bytes(*v);
-  b += bytes(p_.id) + bytes(kinematic_) + bytes(nb_offset_) + bytes(nb_index_) + bytes(hx_) +
-       bytes(hy_) + bytes(hz_);
+  b += bytes(p_.id) + bytes(kinematic_) + bytes(nb_offset_) + bytes(nb_index_) +
+       bytes(ct_offset_) + bytes(ct_index_) + bytes(hx_) + bytes(hy_) + bytes(hz_);
   for (const auto& tb : tbuf_)
     for (const auto* v : {&tb.fx, &tb.fy, &tb.fz, &tb.tx, &tb.ty, &tb.tz, &tb.roll}) b += bytes(*v);
   for (const auto& wl : wall_lists_) b += bytes(wl.index) + bytes(wl.hx) + bytes(wl.hy) + bytes(wl.hz);
@@ -792,14 +903,15 @@ void System::remove_particles(const std::vector<size_t>& indices) {
     compact(*v);
   compact(p_.id);
   compact(kinematic_);
-  // Remap the neighbour list (the map is monotonic, so each row stays sorted).
+  // Remap the contact candidates with their history (the map is monotonic, so each row
+  // stays sorted); build_lists() below makes the neighbour list afresh and carries it over.
   std::vector<int64_t> off(static_cast<size_t>(next) + 1, 0);
   std::vector<int32_t> idx;
   std::vector<double> hx, hy, hz;
   for (size_t i = 0; i < n; ++i) {
     if (map[i] < 0) continue;
-    for (int64_t k = nb_offset_[i]; k < nb_offset_[i + 1]; ++k) {
-      const int64_t j = map[static_cast<size_t>(nb_index_[static_cast<size_t>(k)])];
+    for (int64_t k = ct_offset_[i]; k < ct_offset_[i + 1]; ++k) {
+      const int64_t j = map[static_cast<size_t>(ct_index_[static_cast<size_t>(k)])];
       if (j < 0) continue;
       idx.push_back(static_cast<int32_t>(j));
       hx.push_back(hx_[static_cast<size_t>(k)]), hy.push_back(hy_[static_cast<size_t>(k)]),
@@ -807,8 +919,10 @@ void System::remove_particles(const std::vector<size_t>& indices) {
     }
     off[static_cast<size_t>(map[i]) + 1] = static_cast<int64_t>(idx.size());
   }
-  nb_offset_ = std::move(off), nb_index_ = std::move(idx);
+  ct_offset_ = std::move(off), ct_index_ = std::move(idx);
   hx_ = std::move(hx), hy_ = std::move(hy), hz_ = std::move(hz);
+  nb_offset_.assign(static_cast<size_t>(next) + 1, 0);
+  nb_index_.clear();
   for (auto& wl : wall_lists_) {
     WallList fresh;
     for (size_t k = 0; k < wl.index.size(); ++k) {

@@ -109,6 +109,12 @@ class System {
   // blade force; zero for an inactive wall.
   Vec3 wall_force(size_t w) const { return w < wall_force_.size() ? wall_force_[w] : Vec3{}; }
   int64_t rebuilds() const { return rebuilds_; }
+  // Times the contact candidates were filtered from the neighbour list (every build, and
+  // in between when the particles moved far enough).
+  int64_t candidate_filters() const { return filters_; }
+  // Candidate pairs now and neighbour-list entries now (contact-law work per step).
+  size_t candidate_pairs() const { return ct_index_.size(); }
+  size_t neighbour_entries() const { return nb_index_.size(); }
   const char* kernel_name() const { return kernel_name_; }
 
   double kinetic_energy() const;     // translational + rotational
@@ -133,6 +139,7 @@ class System {
   int threads_for(size_t n) const;
   void sort_spatially();
   void build_lists();
+  void filter_candidates();
   bool needs_rebuild() const;
   void apply_rolling_limit(size_t i);
   Material wall_material(const BoxWall& w) const { return w.has_material ? w.material : cfg_.material; }
@@ -145,10 +152,23 @@ class System {
   std::array<double, 3> period_{0, 0, 0};
   std::array<double, 3> half_period_{kInf, kInf, kInf};  // +inf on bounded axes
 
-  // Half neighbour list in CSR form: pairs (i, j > i); history xi per entry.
+  // Half neighbour (Verlet) list in CSR form: pairs (i, j > i) closer than R_i + R_j + skin
+  // at the last build; valid until the largest displacement reaches skin / 2.
   std::vector<int64_t> nb_offset_;
   std::vector<int32_t> nb_index_;
+  // Contact candidates: the entries of the neighbour list closer than R_i + R_j + margin
+  // (margin = skin / 4), filtered again whenever the particles may have moved margin / 2
+  // since the last filter (bounded by the sum of the largest step displacements), and at
+  // every list build. Every overlapping pair is a candidate, so the force loop scans these
+  // instead of the whole list: in a resting bed that is a fraction of the entries. The
+  // tangential history xi of each pair lives here (a pair out of the candidates is out of
+  // contact and has none).
+  std::vector<int64_t> ct_offset_;
+  std::vector<int32_t> ct_index_;
   std::vector<double> hx_, hy_, hz_;
+  double margin_ = 0;         // candidate margin (m)
+  double margin_moved_ = 0;   // bound on any particle's displacement since the last filter
+  int64_t filters_ = 0;
   // Per wall: candidate particles (sorted) and their history.
   struct WallList {
     std::vector<int32_t> index;

@@ -125,6 +125,10 @@ struct PackingScene : Scene {
     res.metrics["memory_bytes_per_particle"] =
         p.size() ? static_cast<double>(sys.memory_bytes()) / static_cast<double>(p.size()) : 0.0;
     res.metrics["neighbour_rebuilds"] = sys.rebuilds();
+    res.metrics["candidate_filters"] = sys.candidate_filters();
+    const double np_ = p.size() ? static_cast<double>(p.size()) : 1.0;
+    res.metrics["neighbour_entries_per_particle"] = static_cast<double>(sys.neighbour_entries()) / np_;
+    res.metrics["candidate_pairs_per_particle"] = static_cast<double>(sys.candidate_pairs()) / np_;
   }
 };
 
