@@ -15,8 +15,10 @@ namespace ss {
 namespace {
 // Minimum image for a separation already below one period (centres are kept in the box);
 // `half` is +inf on bounded axes, so there it is a no-op.
+// Written as an add of a selected shift (d - L == d + (-L) exactly) so that loops using it
+// vectorise and do not branch.
 inline double min_image(double d, double L, double half) {
-  return d > half ? d - L : (d < -half ? d + L : d);
+  return d + (d > half ? -L : (d < -half ? L : 0.0));
 }
 // Runs `body` on a team of nt threads; with one thread, directly (see forces()).
 template <class F>
@@ -664,13 +666,48 @@ void System::forces(bool kick) {
     for (size_t w = 0; w < walls_.size(); ++w)
       if (walls_[w].active) (this->*wall_kernels_[w])(w, t);
     // Rolling limit and the closing half kick, per particle.
+    {
+      double* const VXl = p_.vx.data();
+      double* const VYl = p_.vy.data();
+      double* const VZl = p_.vz.data();
+      double* const WXl = p_.wx.data();
+      double* const WYl = p_.wy.data();
+      double* const WZl = p_.wz.data();
+      double* const TXl = p_.tx.data();
+      double* const TYl = p_.ty.data();
+      double* const TZl = p_.tz.data();
+      const double* const FXl = p_.fx.data();
+      const double* const FYl = p_.fy.data();
+      const double* const FZl = p_.fz.data();
+      const double* const IM = p_.inv_m.data();
+      const double* const II = p_.inv_I.data();
+      const double* const RL = p_.roll.data();
+      const double hl = h, dtl = dt;
 #pragma omp for schedule(static)
-    for (size_t i = 0; i < n; ++i) {
-      if constexpr (kRolling) apply_rolling_limit(i);
-      if (kick) {
-        const double im = p_.inv_m[i], iI = p_.inv_I[i];
-        p_.vx[i] += h * p_.fx[i] * im, p_.vy[i] += h * p_.fy[i] * im, p_.vz[i] += h * p_.fz[i] * im;
-        p_.wx[i] += h * p_.tx[i] * iI, p_.wy[i] += h * p_.ty[i] * iI, p_.wz[i] += h * p_.tz[i] * iI;
+      for (size_t i = 0; i < n; ++i) {
+        if constexpr (kRolling) {
+          // Constant rolling torque -mu_ro |F_n| R w/|w|, limited so that within one step it
+          // can stop the rotation but never reverse it (no chatter at rest). Branch-free.
+          const double cap = RL[i], iI = II[i];
+          const bool active = cap > 0 && iI != 0.0;
+          const double I_dt = 1.0 / ((iI != 0.0 ? iI : 1.0) * dtl);
+          const double sx = WXl[i] * I_dt + TXl[i], sy = WYl[i] * I_dt + TYl[i],
+                       sz = WZl[i] * I_dt + TZl[i];
+          const double st = std::sqrt(sx * sx + sy * sy + sz * sz);
+          // The capacity suffices to hold the particle: rotation arrested, net torque 0.
+          const bool hold = active && st <= cap;
+          const bool limit = active && !(st <= cap);
+          const double f = cap / (st > 0 ? st : 1.0);
+          WXl[i] = hold ? 0.0 : WXl[i], WYl[i] = hold ? 0.0 : WYl[i], WZl[i] = hold ? 0.0 : WZl[i];
+          TXl[i] = hold ? 0.0 : (limit ? TXl[i] - sx * f : TXl[i]);
+          TYl[i] = hold ? 0.0 : (limit ? TYl[i] - sy * f : TYl[i]);
+          TZl[i] = hold ? 0.0 : (limit ? TZl[i] - sz * f : TZl[i]);
+        }
+        if (kick) {
+          const double im = IM[i], iI = II[i];
+          VXl[i] += hl * FXl[i] * im, VYl[i] += hl * FYl[i] * im, VZl[i] += hl * FZl[i] * im;
+          WXl[i] += hl * TXl[i] * iI, WYl[i] += hl * TYl[i] * iI, WZl[i] += hl * TZl[i] * iI;
+        }
       }
     }
   };
@@ -733,24 +770,6 @@ void System::wall_forces(size_t w, int t) {
   tl_wall_count_[static_cast<size_t>(t)] += contacts;
 }
 
-void System::apply_rolling_limit(size_t i) {
-  // Constant rolling torque -mu_ro |F_n| R w/|w|, limited so that within one step it can
-  // stop the rotation but never reverse it (no chatter at rest).
-  const double cap = p_.roll[i];
-  if (!(cap > 0) || p_.inv_I[i] == 0.0) return;
-  const double I_dt = 1.0 / (p_.inv_I[i] * cfg_.dt);
-  const Vec3 stop{p_.wx[i] * I_dt + p_.tx[i], p_.wy[i] * I_dt + p_.ty[i], p_.wz[i] * I_dt + p_.tz[i]};
-  const double s = norm(stop);
-  if (s <= cap) {
-    // The capacity suffices to hold the particle: rotation arrested, net torque exactly 0.
-    p_.wx[i] = 0.0, p_.wy[i] = 0.0, p_.wz[i] = 0.0;
-    p_.tx[i] = 0.0, p_.ty[i] = 0.0, p_.tz[i] = 0.0;
-    return;
-  }
-  const double f = cap / s;
-  p_.tx[i] -= stop.x * f, p_.ty[i] -= stop.y * f, p_.tz[i] -= stop.z * f;
-}
-
 void System::step() {
   if (!initialized_) initialize();
   if (status_ != RunStatus::Ok) return;
@@ -769,22 +788,50 @@ void System::step() {
   run_team(nt, [&]() {
     const int t = omp_get_thread_num();
     double vmax2_t = 0, disp2_t = 0;
-#pragma omp for schedule(static)
-  for (size_t i = 0; i < n; ++i) {
-    const double im = p_.inv_m[i], iI = p_.inv_I[i];
-    p_.vx[i] += h * p_.fx[i] * im, p_.vy[i] += h * p_.fy[i] * im, p_.vz[i] += h * p_.fz[i] * im;
-    p_.wx[i] += h * p_.tx[i] * iI, p_.wy[i] += h * p_.ty[i] * iI, p_.wz[i] += h * p_.tz[i] * iI;
-    p_.x[i] += dt * p_.vx[i], p_.y[i] += dt * p_.vy[i], p_.z[i] += dt * p_.vz[i];
-    if (perx) p_.x[i] += p_.x[i] < dlo[0] ? px : p_.x[i] >= dhi[0] ? -px : 0.0;
-    if (pery) p_.y[i] += p_.y[i] < dlo[1] ? py : p_.y[i] >= dhi[1] ? -py : 0.0;
-    if (perz) p_.z[i] += p_.z[i] < dlo[2] ? pz : p_.z[i] >= dhi[2] ? -pz : 0.0;
-    const double v2 = p_.vx[i] * p_.vx[i] + p_.vy[i] * p_.vy[i] + p_.vz[i] * p_.vz[i];
-    vmax2_t = std::max(vmax2_t, std::isfinite(v2) ? v2 : std::numeric_limits<double>::infinity());
-    const double dx = min_image(p_.x[i] - x0_[i], px, hx);
-    const double dy = min_image(p_.y[i] - y0_[i], py, hy);
-    const double dz = min_image(p_.z[i] - z0_[i], pz, hz);
-    disp2_t = std::max(disp2_t, dx * dx + dy * dy + dz * dz);
-  }
+    double* const X = p_.x.data();
+    double* const Y = p_.y.data();
+    double* const Z = p_.z.data();
+    double* const VX = p_.vx.data();
+    double* const VY = p_.vy.data();
+    double* const VZ = p_.vz.data();
+    double* const WX = p_.wx.data();
+    double* const WY = p_.wy.data();
+    double* const WZ = p_.wz.data();
+    const double* const FX = p_.fx.data();
+    const double* const FY = p_.fy.data();
+    const double* const FZ = p_.fz.data();
+    const double* const TX = p_.tx.data();
+    const double* const TY = p_.ty.data();
+    const double* const TZ = p_.tz.data();
+    const double* const IM = p_.inv_m.data();
+    const double* const II = p_.inv_I.data();
+    const double* const X0 = x0_.data();
+    const double* const Y0 = y0_.data();
+    const double* const Z0 = z0_.data();
+    const double lx = dlo[0], ly = dlo[1], lz = dlo[2], ux = dhi[0], uy = dhi[1], uz = dhi[2];
+    const double pxl = px, pyl = py, pzl = pz, hxl = hx, hyl = hy, hzl = hz;
+    const size_t b = n * static_cast<size_t>(t) / static_cast<size_t>(nt);
+    const size_t e = n * static_cast<size_t>(t + 1) / static_cast<size_t>(nt);
+    // Opening half kick and drift; wrap into the periodic box; the largest speed and the
+    // largest displacement since the list build (max reductions: order-independent).
+#pragma omp simd reduction(max : vmax2_t, disp2_t)
+    for (size_t i = b; i < e; ++i) {
+      const double im = IM[i], iI = II[i];
+      const double vx = VX[i] + h * FX[i] * im, vy = VY[i] + h * FY[i] * im, vz = VZ[i] + h * FZ[i] * im;
+      VX[i] = vx, VY[i] = vy, VZ[i] = vz;
+      WX[i] += h * TX[i] * iI, WY[i] += h * TY[i] * iI, WZ[i] += h * TZ[i] * iI;
+      double x = X[i] + dt * vx, y = Y[i] + dt * vy, z = Z[i] + dt * vz;
+      if (perx) x += x < lx ? pxl : x >= ux ? -pxl : 0.0;
+      if (pery) y += y < ly ? pyl : y >= uy ? -pyl : 0.0;
+      if (perz) z += z < lz ? pzl : z >= uz ? -pzl : 0.0;
+      X[i] = x, Y[i] = y, Z[i] = z;
+      const double v2 = vx * vx + vy * vy + vz * vz;
+      vmax2_t = std::max(vmax2_t, std::isfinite(v2) ? v2 : std::numeric_limits<double>::infinity());
+      const double dx = min_image(x - X0[i], pxl, hxl);
+      const double dy = min_image(y - Y0[i], pyl, hyl);
+      const double dz = min_image(z - Z0[i], pzl, hzl);
+      disp2_t = std::max(disp2_t, dx * dx + dy * dy + dz * dz);
+    }
     tl_max_[static_cast<size_t>(t)] = vmax2_t;
     tl_disp_[static_cast<size_t>(t)] = disp2_t;
   });

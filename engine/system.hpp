@@ -141,7 +141,6 @@ class System {
   void build_lists();
   void filter_candidates();
   bool needs_rebuild() const;
-  void apply_rolling_limit(size_t i);
   Material wall_material(const BoxWall& w) const { return w.has_material ? w.material : cfg_.material; }
 
   SystemConfig cfg_;
