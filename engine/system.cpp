@@ -411,6 +411,36 @@ void System::filter_candidates() {
   for (auto& pb : batches_)
     if (pb.capacity() < kPairBatch + static_cast<size_t>(longest_row))
       pb.resize(kPairBatch + static_cast<size_t>(longest_row));
+  // Thread blocks of rows with equal numbers of candidates (the pair work), not equal
+  // numbers of rows: the top of a bed has fewer contacts than its bulk.
+  row_split_.assign(static_cast<size_t>(nt) + 1, n);
+  row_split_[0] = 0;
+  const int64_t total = ct_offset_[n];
+  for (int q = 1; q < nt; ++q) {
+    const int64_t target = total * q / nt;
+    row_split_[static_cast<size_t>(q)] = static_cast<size_t>(
+        std::lower_bound(ct_offset_.begin(), ct_offset_.end(), target) - ct_offset_.begin());
+    row_split_[static_cast<size_t>(q)] = std::clamp(row_split_[static_cast<size_t>(q)], row_split_[static_cast<size_t>(q) - 1], n);
+  }
+  // Per thread: the first row whose particles no lower thread's rows reach, and the end of
+  // the span its buffered rows write (both from the largest j of each row; rows are sorted).
+  direct_from_.assign(static_cast<size_t>(nt), 0);
+  buffer_end_.assign(static_cast<size_t>(nt), 0);
+  {
+    auto row_reach = [&](size_t i) {
+      return ct_offset_[i + 1] > ct_offset_[i] ? static_cast<size_t>(ct_index_[static_cast<size_t>(ct_offset_[i + 1] - 1)]) + 1 : i + 1;
+    };
+    size_t reach = 0;  // one past the largest particle the rows so far write
+    for (int q = 0; q < nt; ++q) {
+      const size_t lo = row_split_[static_cast<size_t>(q)], hi = row_split_[static_cast<size_t>(q) + 1];
+      const size_t d = q == 0 ? 0 : std::min(std::max(lo, reach), hi);
+      direct_from_[static_cast<size_t>(q)] = d;
+      size_t end = lo;
+      for (size_t i = lo; i < d; ++i) end = std::max(end, row_reach(i));
+      buffer_end_[static_cast<size_t>(q)] = end;
+      for (size_t i = lo; i < hi; ++i) reach = std::max(reach, row_reach(i));
+    }
+  }
   margin_moved_ = 0;
   ++filters_;
 }
@@ -500,16 +530,32 @@ void System::forces(bool kick) {
   auto body = [&]() {
     const int t = omp_get_thread_num();
     ThreadBuffer& tb = tbuf_[static_cast<size_t>(t)];
-    double* fx = t == 0 ? p_.fx.data() : tb.fx.data();
-    double* fy = t == 0 ? p_.fy.data() : tb.fy.data();
-    double* fz = t == 0 ? p_.fz.data() : tb.fz.data();
-    double* tx = t == 0 ? p_.tx.data() : tb.tx.data();
-    double* ty = t == 0 ? p_.ty.data() : tb.ty.data();
-    double* tz = t == 0 ? p_.tz.data() : tb.tz.data();
-    double* rl = t == 0 ? p_.roll.data() : tb.roll.data();
-    std::fill(fx, fx + n, 0.0), std::fill(fy, fy + n, 0.0), std::fill(fz, fz + n, 0.0);
-    std::fill(tx, tx + n, 0.0), std::fill(ty, ty + n, 0.0), std::fill(tz, tz + n, 0.0);
-    if constexpr (kRolling) std::fill(rl, rl + n, 0.0);
+    // Thread t's rows write particles i >= row_split_[t] only (the list holds j > i). Rows
+    // from direct_from_[t] on reach no particle a lower thread writes, so they add into the
+    // particle arrays directly; the rows before it add into the thread's buffer, whose span
+    // [row_split_[t], buffer_end_[t]) is zeroed here and reduced after the loop. Thread 0
+    // writes directly throughout.
+    const size_t buf_lo = row_split_[static_cast<size_t>(t)], buf_hi = buffer_end_[static_cast<size_t>(t)];
+    const size_t direct_from = direct_from_[static_cast<size_t>(t)];
+    if (t > 0) {
+      for (auto* v : {&tb.fx, &tb.fy, &tb.fz, &tb.tx, &tb.ty, &tb.tz})
+        std::fill(v->data() + buf_lo, v->data() + buf_hi, 0.0);
+      if constexpr (kRolling) std::fill(tb.roll.data() + buf_lo, tb.roll.data() + buf_hi, 0.0);
+    }
+    {
+      double* const a0 = p_.fx.data();
+      double* const a1 = p_.fy.data();
+      double* const a2 = p_.fz.data();
+      double* const a3 = p_.tx.data();
+      double* const a4 = p_.ty.data();
+      double* const a5 = p_.tz.data();
+      double* const a6 = p_.roll.data();
+#pragma omp for schedule(static)
+      for (size_t i = 0; i < n; ++i) {
+        a0[i] = 0.0, a1[i] = 0.0, a2[i] = 0.0, a3[i] = 0.0, a4[i] = 0.0, a5[i] = 0.0;
+        if constexpr (kRolling) a6[i] = 0.0;
+      }
+    }
     // Pair contacts, in chunks of whole rows of the candidate list: (1) detect, branch-free:
     // every candidate's geometry is written to the batch, only overlapping pairs advance
     // it; (2) gather the state the contact law needs, then clear the history of the chunk's
@@ -520,13 +566,21 @@ void System::forces(bool kick) {
     // split by the arrays they touch so that their pointers stay in registers.
     PairBatch& B = batches_[static_cast<size_t>(t)];
     const double pxl = px, pyl = py, pzl = pz, hxl = hx, hyl = hy, hzl = hz;
-    const size_t row_end = n * static_cast<size_t>(t + 1) / static_cast<size_t>(nt);
-    size_t row = n * static_cast<size_t>(t) / static_cast<size_t>(nt);
+    const size_t row_end = row_split_[static_cast<size_t>(t) + 1];
+    size_t row = row_split_[static_cast<size_t>(t)];
     double max_ov = 0;
     size_t contacts = 0;
     while (row < row_end) {
       size_t m = 0;
       const int64_t first_entry = off[row];
+      const bool direct = row >= direct_from;
+      double* const fx = direct ? p_.fx.data() : tb.fx.data();
+      double* const fy = direct ? p_.fy.data() : tb.fy.data();
+      double* const fz = direct ? p_.fz.data() : tb.fz.data();
+      double* const tx = direct ? p_.tx.data() : tb.tx.data();
+      double* const ty = direct ? p_.ty.data() : tb.ty.data();
+      double* const tz = direct ? p_.tz.data() : tb.tz.data();
+      [[maybe_unused]] double* const rl = direct ? p_.roll.data() : tb.roll.data();
       {
         int64_t* const BE = B.entry.data();
         int32_t* const BI = B.i.data();
@@ -541,7 +595,8 @@ void System::forces(bool kick) {
         const double* const Zl = Z;
         const double* const Rl = R;
         const int32_t* const idxl = idx;
-        for (; row < row_end && m < kPairBatch; ++row) {
+        const size_t stop = row < direct_from ? std::min(row_end, direct_from) : row_end;
+        for (; row < stop && m < kPairBatch; ++row) {
           const double xi = Xl[row], yi = Yl[row], zi = Zl[row], ri = Rl[row];
           const int64_t kend = off[row + 1];
           for (int64_t k = off[row]; k < kend; ++k) {
@@ -651,6 +706,7 @@ void System::forces(bool kick) {
 #pragma omp for schedule(static)
       for (size_t i = 0; i < n; ++i) {
         for (int q = 1; q < nt; ++q) {
+          if (i < row_split_[static_cast<size_t>(q)] || i >= buffer_end_[static_cast<size_t>(q)]) continue;
           const ThreadBuffer& b = tbuf_[static_cast<size_t>(q)];
           p_.fx[i] += b.fx[i], p_.fy[i] += b.fy[i], p_.fz[i] += b.fz[i];
           p_.tx[i] += b.tx[i], p_.ty[i] += b.ty[i], p_.tz[i] += b.tz[i];

@@ -165,6 +165,8 @@ class System {
   std::vector<int64_t> ct_offset_;
   std::vector<int32_t> ct_index_;
   std::vector<double> hx_, hy_, hz_;
+  std::vector<size_t> row_split_;  // rows of each thread in the pair loop
+  std::vector<size_t> direct_from_, buffer_end_;  // per thread, see forces()
   double margin_ = 0;         // candidate margin (m)
   double margin_moved_ = 0;   // bound on any particle's displacement since the last filter
   int64_t filters_ = 0;
