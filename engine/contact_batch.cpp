@@ -1,6 +1,8 @@
 #include "engine/contact_batch.hpp"
 
 #include <algorithm>
+#include <cstdlib>
+#include <cstring>
 
 // Compiled with -fno-trapping-math (engine/CMakeLists.txt): without it GCC keeps the
 // selects around divisions as branches and does not vectorise the loop. It changes no value,
@@ -100,15 +102,37 @@ SS_TARGET_CLONES double evaluate_hertz(const ContactConstants& c, double dt, Pai
 SS_TARGET_CLONES double evaluate_jkr(const ContactConstants& c, double dt, PairBatch& b) {
   return evaluate<true>(c, dt, b);
 }
+// The same loops in the baseline instruction set only (SSE2 on x86-64), for comparisons with
+// programs built for it: SPREADSENSE_SIMD=baseline.
+double evaluate_hertz_baseline(const ContactConstants& c, double dt, PairBatch& b) {
+  return evaluate<false>(c, dt, b);
+}
+double evaluate_jkr_baseline(const ContactConstants& c, double dt, PairBatch& b) {
+  return evaluate<true>(c, dt, b);
+}
+
+bool baseline_requested() {
+  static const bool baseline = [] {
+    const char* v = std::getenv("SPREADSENSE_SIMD");
+    return v != nullptr && std::strcmp(v, "baseline") == 0;
+  }();
+  return baseline;
+}
 
 }  // namespace
 
 double evaluate_pair_batch(const ContactConstants& c, bool adhesion, double dt, PairBatch& b) {
+  if (baseline_requested()) return evaluate_pair_batch_baseline(c, adhesion, dt, b);
   return adhesion ? evaluate_jkr(c, dt, b) : evaluate_hertz(c, dt, b);
+}
+
+double evaluate_pair_batch_baseline(const ContactConstants& c, bool adhesion, double dt, PairBatch& b) {
+  return adhesion ? evaluate_jkr_baseline(c, dt, b) : evaluate_hertz_baseline(c, dt, b);
 }
 
 const char* pair_batch_isa() {
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(SS_NO_TARGET_CLONES)
+  if (baseline_requested()) return "sse2";
   __builtin_cpu_init();
   if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
       __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512dq"))

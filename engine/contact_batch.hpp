@@ -49,9 +49,13 @@ struct PairBatch {
 // Evaluates contacts [0, b.n) of the batch. Returns the largest overlap ratio
 // delta / (2 min(R_i, R_j)) among them (0 for an empty batch).
 double evaluate_pair_batch(const ContactConstants& c, bool adhesion, double dt, PairBatch& b);
+// The same in the baseline instruction set, whatever the CPU offers.
+double evaluate_pair_batch_baseline(const ContactConstants& c, bool adhesion, double dt, PairBatch& b);
 
 // Which vector instruction set the batch kernel uses on this CPU ("avx512", "avx2", "sse2"
-// or "scalar"): reported in run timings.
+// or "scalar"): reported in run timings. The environment variable SPREADSENSE_SIMD=baseline
+// makes it use the baseline version (SSE2 on x86-64) whatever the CPU offers; results are
+// the same bits either way.
 const char* pair_batch_isa();
 
 }  // namespace ss

@@ -181,7 +181,10 @@ void System::initialize() {
   ct_offset_.clear();
   ct_index_.clear();
   hx_.clear(), hy_.clear(), hz_.clear();
-  margin_ = 0.25 * cfg_.skin;
+  if (!(cfg_.candidate_margin > 0 && cfg_.candidate_margin <= 1))
+    throw InputError("candidate_margin", "must be in (0, 1] (a fraction of the skin), got " +
+                                             format_number(cfg_.candidate_margin));
+  margin_ = cfg_.candidate_margin * cfg_.skin;
   initialized_ = true;
   build_lists();
   (this->*force_kernel_)(false);

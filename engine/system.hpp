@@ -52,7 +52,10 @@ struct SystemConfig {
   Domain domain;
   double gravity = 9.81;            // along -z
   double dt = 0;                    // required: set from dt_fraction * rayleigh_dt() or explicit
-  double skin = 0;                  // 0: 0.2 * smallest radius... set in finalize
+  double skin = 0;                  // 0: 0.4 x the mean radius, set in initialize()
+  // Contact candidates: list entries closer than R_i + R_j + candidate_margin x skin
+  // (0 < fraction <= 1; at 1 every entry is a candidate until the next rebuild).
+  double candidate_margin = 0.25;
   double overlap_abort = 0.05;      // delta / 2R above which the run stops as unstable
   double max_speed = 100.0;         // m/s; runaway above it
   int threads = 1;

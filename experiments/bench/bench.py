@@ -406,9 +406,18 @@ def benchmark(args):
     comp = {}
     for model, full in (("hertz_mindlin", False), ("full", True)):
         peer_model = "full" if full else "hm"
-        codes = ["spreadsense"] + peers
-        run_one = lambda code, n: (b.run_ours(b.bed_scene(main_data, n, full), 1, model) if code == "spreadsense"
-                                   else b.run_peer(code, peer_model, main_data, n))
+        # "spreadsense_baseline": our kernel held to the baseline x86-64 instruction set
+        # (SSE2), as the peers' Debian builds are, instead of the AVX2/AVX-512 version the CPU
+        # allows (same results, bit for bit).
+        codes = ["spreadsense", "spreadsense_baseline"] + peers
+
+        def run_one(code, n):
+            if code == "spreadsense":
+                return b.run_ours(b.bed_scene(main_data, n, full), 1, model)
+            if code == "spreadsense_baseline":
+                return b.run_ours(b.bed_scene(main_data, n, full), 1, model + "_baseline",
+                                  extra_env={"SPREADSENSE_SIMD": "baseline"})
+            return b.run_peer(code, peer_model, main_data, n)
         setup_cpu = {code: run_one(code, 0)["process_cpu_s"] for code in codes}
         runs = {code: [] for code in codes}
         for rep in range(reps):
@@ -432,6 +441,8 @@ def benchmark(args):
                 c["cpu_ratio_vs_" + p] = ours_cpu / pc if ours_cpu and pc else None
             cpu_ratios = [c["cpu_ratio_vs_" + p] for p in peers if c["cpu_ratio_vs_" + p]]
             c["cpu_ratio_vs_faster_peer"] = min(cpu_ratios) if cpu_ratios else None
+            c["baseline_simd_ratio_vs_faster_peer"] = (c["spreadsense_baseline"]["median_particle_steps_per_s"] /
+                                                       c[fastest]["median_particle_steps_per_s"])
         comp[model] = c
     out["comparisons"] = comp
 
@@ -591,6 +602,12 @@ def print_table(o, peers):
         if peers:
             line += " %10s" % fmt(c["ratio_vs_faster_peer"])
         p(line)
+    if peers:
+        p("ours held to the baseline instruction set (SPREADSENSE_SIMD=baseline, SSE2 like the peers' builds):")
+        for model, c in o["comparisons"].items():
+            if "spreadsense_baseline" in c:
+                p("%-16s %14s %8s vs faster peer" % (model, fmt(c["spreadsense_baseline"]["median_particle_steps_per_s"]),
+                                                     fmt(c.get("baseline_simd_ratio_vs_faster_peer"))))
     p("CPU time (process CPU less a 0-step run's; less sensitive to other load):")
     for model, c in o["comparisons"].items():
         line = "%-16s %14s" % (model, fmt(c["spreadsense"]["median_particle_steps_per_cpu_s"]))
