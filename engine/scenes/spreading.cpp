@@ -40,8 +40,11 @@ constexpr double kPlateThickness = 1e-3;  // thicker than any overlap; costs not
 constexpr double kWallSpanY = 1.0;        // walls span the periodic width with room to spare
 constexpr double kD43Box = 500e-6;        // metrics.md segregation boxes
 constexpr double kBedMargin = 50e-6, kBedBox = 100e-6;  // metrics.md bed region
-// Single-core throughput of this scene on the development machine (a forecast for estimates).
-constexpr double kMeasuredParticleStepsPerS = 4.5e6;
+// Single-core throughput of this scene on the development machine, in bound particle-steps
+// (estimate()'s upper bound) per second of one core: spreading-smoke 1.77e7 and
+// spreading-quick 1.58e7 (medians of 6 and 3 runs) with the batched kernel (a forecast for
+// estimates).
+constexpr double kMeasuredParticleStepsPerS = 1.6e7;
 
 // A particle subset with its own arrays (the analysis functions take SoA views).
 struct OwnedParticles {
