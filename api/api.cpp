@@ -303,7 +303,26 @@ Response Api::handle(const Request& req) {
   try {
     Response refusal;
     if (!authorized(req, refusal)) return refusal;
-    return dispatch(req);
+    const bool cacheable = req.method == "GET" && req.query.empty() &&
+                           req.path.rfind("/api/campaigns", 0) == 0;
+    if (!cacheable) return dispatch(req);
+    // The stamp is read before the answer is computed: data written meanwhile changes the
+    // stamp, so the next read recomputes (never the other way round).
+    const auto stamp = store_.change_stamp();
+    const std::int64_t active = runner_.active_campaign ? runner_.active_campaign() : 0;
+    {
+      std::lock_guard lock(cache_mutex_);
+      const auto it = cache_.find(req.path);
+      if (it != cache_.end() && it->second.stamp == stamp && it->second.active == active)
+        return it->second.response;
+    }
+    Response r = dispatch(req);
+    if (r.status == 200) {
+      std::lock_guard lock(cache_mutex_);
+      if (cache_.size() >= 1024) cache_.clear();
+      cache_[req.path] = Cached{stamp, active, r};
+    }
+    return r;
   } catch (const HttpError& e) {
     return error_response(e.status, e.code, e.message, e.field);
   } catch (const InputError& e) {

@@ -5,7 +5,9 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <mutex>
 #include <string>
+#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -83,6 +85,17 @@ class Api {
   db::Store& store_;
   RunnerControl runner_;
   double started_at_;
+
+  // Answers of the campaign read endpoints (GET /api/campaigns..., no query), kept with the
+  // store's change stamp and the active campaign they were computed from: a repeated read of
+  // unchanged data costs a stamp check instead of queries and serialisation. Only 200s.
+  struct Cached {
+    std::pair<std::int64_t, std::int64_t> stamp;
+    std::int64_t active = 0;
+    Response response;
+  };
+  std::mutex cache_mutex_;
+  std::unordered_map<std::string, Cached> cache_;
 };
 
 // RFC 4180 field: quoted when it holds a comma, a quote, CR or LF (quotes doubled).

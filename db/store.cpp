@@ -286,6 +286,14 @@ std::optional<Campaign> Store::get_campaign(std::int64_t id) {
   });
 }
 
+std::pair<std::int64_t, std::int64_t> Store::change_stamp() {
+  return guarded(mutex_, "change_stamp", [&] {
+    auto s = conn_.prepare("PRAGMA data_version");
+    const std::int64_t version = s.step() ? s.int64_at(0) : -1;
+    return std::pair<std::int64_t, std::int64_t>{version, sqlite3_total_changes64(conn_.handle())};
+  });
+}
+
 std::vector<Campaign> Store::list_campaigns() {
   return guarded(mutex_, "list_campaigns", [&] {
     auto s = conn_.prepare(

@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "db/sqlite.hpp"
@@ -170,6 +171,10 @@ class Store {
                                const std::vector<PointRun>& points);
   std::optional<Campaign> get_campaign(std::int64_t id);
   std::vector<Campaign> list_campaigns();  // newest first
+  // Changes whenever the store's contents may have changed: commits by any other connection
+  // (SQLite's data_version) or rows written through this one (total changes). Equal stamps
+  // mean equal contents, so a reader may reuse what it computed from them.
+  std::pair<std::int64_t, std::int64_t> change_stamp();
   // For queued/running/done/failed. Cancelling goes through cancel_campaign(), and a
   // cancelled campaign stays cancelled.
   void set_campaign_status(std::int64_t id, CampaignStatus status);

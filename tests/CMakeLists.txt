@@ -12,6 +12,10 @@ if(NOT SS_ENGINE_ONLY)
     if(SS_SUITE_TESTS)
       add_executable(${suite}_tests ${SS_SUITE_TESTS})
       target_link_libraries(${suite}_tests PRIVATE ss_orchestrator ss_db ss_engine GTest::gtest_main)
+      if(suite STREQUAL "api")
+        # The API's own unit tests (the rest of the suite talks to a server process).
+        target_link_libraries(${suite}_tests PRIVATE ss_api)
+      endif()
       target_compile_definitions(${suite}_tests PRIVATE SS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                  SS_BINARY="$<TARGET_FILE:spreadsense>")
       add_dependencies(${suite}_tests spreadsense)

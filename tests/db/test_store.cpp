@@ -739,3 +739,25 @@ TEST_F(StoreTest, EventsAreListedInOrderAndFiltered) {
 }
 
 }  // namespace
+
+TEST_F(StoreTest, ChangeStampMovesWithEveryWriteFromAnyConnection) {
+  // The API reuses answers while the stamp stays the same, so every write must move it:
+  // through the reading connection itself and through any other one (another thread's store,
+  // another process); reads must not.
+  Store reader(path_);
+  Store writer(path_);
+  const auto s0 = reader.change_stamp();
+  reader.list_campaigns();
+  reader.get_campaign(1);
+  EXPECT_EQ(reader.change_stamp(), s0) << "a read moved the stamp";
+  const auto id = writer.create_campaign("other connection", "{}", points_for({1, 2}));
+  const auto s1 = reader.change_stamp();
+  EXPECT_NE(s1, s0) << "a commit by another connection was not seen";
+  writer.set_campaign_status(id, CampaignStatus::running);
+  const auto s2 = reader.change_stamp();
+  EXPECT_NE(s2, s1);
+  reader.set_campaign_status(id, CampaignStatus::done);
+  const auto s3 = reader.change_stamp();
+  EXPECT_NE(s3, s2) << "a write through the reading connection was not seen";
+  EXPECT_EQ(reader.change_stamp(), s3);
+}

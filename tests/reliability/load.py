@@ -88,13 +88,15 @@ def cpu_s(pid):
 
 
 def timed_campaign(s, spec, during=None):
-    t0 = time.time()
+    """The campaign's own duration, from its creation to its last status change (done), as the
+    store records them: `during` (wrk) runs for a fixed time, which must not be counted as the
+    campaign's when the campaign ends first."""
     cid = s.submit(spec)
     extra = during(cid) if during else None
     c = s.wait_campaign(cid, timeout=900)
     if c["status"] != "done":
         raise RuntimeError("campaign %s ended %s" % (spec["name"], c["status"]))
-    return time.time() - t0, cid, extra
+    return c["updated_at"] - c["created_at"], cid, extra
 
 
 def main():
@@ -115,10 +117,16 @@ def main():
         t_warm, warm_id, _ = timed_campaign(s, dem_campaign("load-warmup", 100, 3))
         paths = ["/api/campaigns", "/api/campaigns/%d" % warm_id,
                  "/api/campaigns/%d/runs" % warm_id, "/api/health"]
-        connections = 12
-        # Each connection sends a request, waits for its answer, then `pace` ms (1 ms of the
-        # cycle left for the answer itself).
-        pace_ms = max(1, int(round(1000.0 * connections / a.rate)) - 1)
+        connections = 16
+        # Each connection sends a request, waits for its answer, then `pace` ms. The answer
+        # and wrk's own timer take part of each cycle (3 to 6 ms here: with a 1 ms allowance
+        # the offered rate came out at 380-480 requests/s instead of 500), so a 3 s trial on
+        # /api/health measures that overhead and the pause is set to leave room for it.
+        pace_ms = max(1, int(round(1000.0 * connections / a.rate)) - 3)
+        trial = wrk(s.port, "/api/health", 3, connections, pace_ms, tmp)
+        if trial["rps"] > 0:
+            overhead_ms = 1000.0 * connections / trial["rps"] - pace_ms
+            pace_ms = max(1, int(round(1000.0 * connections / a.rate - overhead_ms)))
 
         # Unloaded and loaded campaigns alternate (other seeds, the same cost), so drift in
         # what else this machine runs falls on both.
