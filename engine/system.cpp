@@ -688,6 +688,7 @@ void System::forces(bool kick) {
         const double* const bfn = B.fn.data();
         const double* const bri = B.ri.data();
         const double* const brj = B.rj.data();
+        const double mu_ro = cc.mu_ro;  // a local: stores to rl[] could alias cc.mu_ro
         int32_t cur = -1;
         double rolli = 0;
         for (size_t q = 0; q < m; ++q) {
@@ -695,8 +696,8 @@ void System::forces(bool kick) {
             if (cur >= 0) rl[cur] += rolli;
             cur = BI[q], rolli = 0;
           }
-          rolli += cc.mu_ro * bfn[q] * bri[q];
-          rl[BJ[q]] += cc.mu_ro * bfn[q] * brj[q];
+          rolli += mu_ro * bfn[q] * bri[q];
+          rl[BJ[q]] += mu_ro * bfn[q] * brj[q];
         }
         if (cur >= 0) rl[cur] += rolli;
       }

@@ -4,27 +4,31 @@
 # through the orchestrator into one store (cached, resumable: run it again to finish), then the
 # accuracy table (analyze.py) and the conclusion comparison (conclusions.py).
 #
-#   bash experiments/accuracy/run.sh [--small] [--with-quick] [--build DIR] [--workers N] [--db PATH]
+#   bash experiments/accuracy/run.sh [--small] [--with-quick] [--with-standard] [--build DIR] [--workers N] [--db PATH]
 #
 # --small: a seconds-long version on a tiny scene, for CI (it checks that the study runs and
 #          that its figures are sane, not the figures themselves).
-# --with-quick: also the OAT at the spreading-quick level (about an hour on 2 cores).
+# --with-quick: also the OAT at the spreading-quick level (about half an hour on 2 cores).
+# --with-standard: also the OAT at the spreading-standard level (13 runs of 15-29 CPU-minutes
+#   each: hours; it is resumable, so it can be run in several sittings).
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
 build="$root/build"
 small=0
 with_quick=0
+with_standard=0
 workers=2
 db=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --small) small=1 ;;
     --with-quick) with_quick=1 ;;
+    --with-standard) with_standard=1 ;;
     --build) build="$2"; shift ;;
     --workers) workers="$2"; shift ;;
     --db) db="$2"; shift ;;
-    *) echo "usage: run.sh [--small] [--with-quick] [--build DIR] [--workers N] [--db PATH]" >&2; exit 2 ;;
+    *) echo "usage: run.sh [--small] [--with-quick] [--with-standard] [--build DIR] [--workers N] [--db PATH]" >&2; exit 2 ;;
   esac
   shift
 done
@@ -68,6 +72,7 @@ else
   ladder="$here/fidelity-ladder.json"
   oats=("smoke=$here/oat-smoke.json" "smoke-fine=$here/oat-smoke-fine.json")
   [ "$with_quick" = 1 ] && oats+=("quick=$here/oat-quick.json")
+  [ "$with_standard" = 1 ] && oats+=("standard=$here/oat-standard.json")
 fi
 
 echo "== fidelity ladder ($ladder) into $db"
