@@ -311,17 +311,40 @@ Response Api::handle(const Request& req) {
     const auto stamp = store_.change_stamp();
     const std::int64_t active = runner_.active_campaign ? runner_.active_campaign() : 0;
     {
-      std::lock_guard lock(cache_mutex_);
-      const auto it = cache_.find(req.path);
-      if (it != cache_.end() && it->second.stamp == stamp && it->second.active == active)
-        return it->second.response;
+      std::unique_lock lock(cache_mutex_);
+      for (;;) {
+        const auto it = cache_.find(req.path);
+        if (it != cache_.end() && it->second.stamp == stamp && it->second.active == active)
+          return it->second.response;
+        const auto f = in_flight_.find(req.path);
+        if (f == in_flight_.end()) break;
+        if (f->second.stamp != stamp || f->second.active != active) break;  // other data: compute
+        cache_cv_.wait(lock);  // the same data are being answered: wait for that answer
+      }
+      in_flight_[req.path] = InFlight{stamp, active};
     }
-    Response r = dispatch(req);
-    if (r.status == 200) {
+    Response r;
+    try {
+      r = dispatch(req);
+    } catch (...) {
       std::lock_guard lock(cache_mutex_);
-      if (cache_.size() >= 1024) cache_.clear();
-      cache_[req.path] = Cached{stamp, active, r};
+      in_flight_.erase(req.path);
+      cache_cv_.notify_all();
+      throw;
     }
+    {
+      std::lock_guard lock(cache_mutex_);
+      const auto f = in_flight_.find(req.path);
+      if (f != in_flight_.end() && f->second.stamp == stamp && f->second.active == active)
+        in_flight_.erase(f);
+      if (r.status == 200) {
+        if (cache_.size() >= 1024) cache_.clear();
+        cache_[req.path] = Cached{stamp, active, r};
+      } else {
+        cache_.erase(req.path);
+      }
+    }
+    cache_cv_.notify_all();
     return r;
   } catch (const HttpError& e) {
     return error_response(e.status, e.code, e.message, e.field);

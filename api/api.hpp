@@ -2,6 +2,7 @@
 // The REST API as plain functions of a request: routing, validation, JSON errors. It knows the
 // store, the orchestrator's spec/plan/report functions and the campaign runner, and nothing of
 // sockets (api/server.cpp adapts cpp-httplib to it) or of contact laws.
+#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -94,8 +95,16 @@ class Api {
     std::int64_t active = 0;
     Response response;
   };
+  // One computation per path and stamp at a time: when the data change, the requests in
+  // flight wait for the first one's answer instead of all querying the store at once.
+  struct InFlight {
+    std::pair<std::int64_t, std::int64_t> stamp;
+    std::int64_t active = 0;
+  };
   std::mutex cache_mutex_;
+  std::condition_variable cache_cv_;
   std::unordered_map<std::string, Cached> cache_;
+  std::unordered_map<std::string, InFlight> in_flight_;
 };
 
 // RFC 4180 field: quoted when it holds a comma, a quote, CR or LF (quotes doubled).
