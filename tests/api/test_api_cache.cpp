@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "api/api.hpp"
 #include "db/store.hpp"
@@ -91,4 +93,35 @@ TEST(ApiCache, CampaignReadsFollowWritesFromAnyConnectionAndTheActiveCampaign) {
   const auto id2 = other.create_campaign("c2", "{}", {point("00000000000000b1", 0)});
   ASSERT_EQ(id2, id + 1);
   EXPECT_EQ(api.handle(req).status, 200);
+}
+
+TEST(ApiCache, ConcurrentReadersDuringWritesNeitherHangNorSeeStaleAnswers) {
+  // Readers share one computation per change; none may wait forever, and once the writer
+  // stops, every reader sees its last write.
+  TempDir dir;
+  const std::string file = (dir.path / "store.db").string();
+  ss::db::Store served(file);
+  ss::db::Store other(file);
+  ss::api::Api api({}, served, {});
+  const auto id = other.create_campaign("c", "{}", {point("00000000000000c1", 0)});
+  const std::string path = "/api/campaigns/" + std::to_string(id);
+  std::atomic<int> bad{0};
+  std::vector<std::thread> readers;
+  for (int t = 0; t < 8; ++t)
+    readers.emplace_back([&] {
+      ss::api::Request req;
+      req.method = "GET";
+      req.path = path;
+      for (int k = 0; k < 300; ++k) {
+        const auto r = api.handle(req);
+        const auto status = json::parse(r.body).value("status", "");
+        if (r.status != 200 || (status != "queued" && status != "running" && status != "done")) ++bad;
+      }
+    });
+  for (int k = 0; k < 60; ++k)
+    other.set_campaign_status(id, k % 2 ? ss::db::CampaignStatus::running : ss::db::CampaignStatus::queued);
+  other.set_campaign_status(id, ss::db::CampaignStatus::done);
+  for (auto& th : readers) th.join();
+  EXPECT_EQ(bad.load(), 0);
+  EXPECT_EQ(get(api, path)["status"], "done");
 }
