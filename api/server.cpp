@@ -2,12 +2,28 @@
 
 #include <arpa/inet.h>
 #include <httplib.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
 #include <cstring>
+#include <list>
+#include <mutex>
 #include <set>
+#include <stdexcept>
+#include <thread>
+
+// httplib::Server::process_and_close_socket(int) serves one connection (its keep-alive loop,
+// then shutdown and close). It is virtual but private, so a subclass may override it and not
+// call it; its definition in libcpp-httplib is called here by its symbol instead (Itanium C++
+// ABI: `this` is the first argument). The link fails if the library lacks it.
+extern "C++" bool httplib_serve_connection(httplib::Server* self, int sock) __asm__(
+    "_ZN7httplib6Server24process_and_close_socketEi");
 
 namespace ss::api {
 
@@ -62,6 +78,115 @@ void security_headers(const std::string& path, httplib::Response& res) {
   }
 }
 
+
+// An httplib::Server with a whole-request deadline. Every connection is registered with a
+// watchdog while httplib serves it; from the moment it opens, and again from each response
+// written on it, the next request must have been read (line, headers, body) within `limit`,
+// otherwise the watchdog answers 408 and shuts the socket down, which ends httplib's read.
+class DeadlineHttpServer final : public httplib::Server {
+ public:
+  using Clock = std::chrono::steady_clock;
+
+  explicit DeadlineHttpServer(double limit_s)
+      : limit_(std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(limit_s))),
+        watchdog_([this] { watch(); }) {}
+
+  ~DeadlineHttpServer() override {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    watchdog_.join();
+  }
+
+  // On the connection's thread: the request has been read and is being handled.
+  static void request_read() { set_reading(false); }
+  // On the connection's thread: a response went out; the clock of the next request starts.
+  static void response_written() { set_reading(true); }
+
+  std::size_t cut_off() const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return cut_;
+  }
+
+ private:
+  struct Conn {
+    int fd;  // a duplicate of httplib's descriptor: its number cannot be reused while held
+    Clock::time_point since;
+    bool reading = true;
+    bool cut = false;
+  };
+  struct Current {
+    DeadlineHttpServer* server = nullptr;
+    std::list<Conn>::iterator conn;
+  };
+  static thread_local Current current_;
+
+  static void set_reading(bool reading) {
+    DeadlineHttpServer* s = current_.server;
+    if (!s) return;
+    std::lock_guard<std::mutex> lock(s->mu_);
+    current_.conn->reading = reading;
+    current_.conn->since = Clock::now();
+  }
+
+  bool process_and_close_socket(int sock) override {
+    const int fd = ::dup(sock);
+    if (fd < 0) return httplib_serve_connection(this, sock);  // out of descriptors: no deadline
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      current_.server = this;
+      current_.conn = conns_.insert(conns_.end(), Conn{fd, Clock::now()});
+    }
+    const bool ok = httplib_serve_connection(this, sock);
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      conns_.erase(current_.conn);
+      current_.server = nullptr;
+    }
+    ::close(fd);
+    return ok;
+  }
+
+  void watch() {
+    char limit[32];
+    std::snprintf(limit, sizeof limit, "%g", std::chrono::duration<double>(limit_).count());
+    const std::string body =
+        error_response(408, "request_timeout",
+                       std::string("the request (line, headers and body) did not arrive within ") +
+                           limit + " s")
+            .body;
+    const std::string reply = "HTTP/1.1 408 Request Timeout\r\nConnection: close\r\n"
+                              "Content-Type: application/json\r\nContent-Length: " +
+                              std::to_string(body.size()) + "\r\n\r\n" + body;
+    const auto tick = std::min<Clock::duration>(limit_ / 4, std::chrono::milliseconds(250));
+    std::unique_lock<std::mutex> lock(mu_);
+    while (!cv_.wait_for(lock, tick, [this] { return stop_; })) {
+      const auto now = Clock::now();
+      for (Conn& c : conns_) {
+        if (!c.reading || c.cut || now - c.since < limit_) continue;
+        // Under the lock, so the connection's thread cannot start answering meanwhile. The
+        // reply is small and the send never blocks; the shutdown wakes httplib's read.
+        (void)::send(c.fd, reply.data(), reply.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+        ::shutdown(c.fd, SHUT_RDWR);
+        c.cut = true;
+        ++cut_;
+      }
+    }
+  }
+
+  const Clock::duration limit_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::list<Conn> conns_;
+  std::size_t cut_ = 0;
+  bool stop_ = false;
+  std::thread watchdog_;  // last: started once the rest is built
+};
+
+thread_local DeadlineHttpServer::Current DeadlineHttpServer::current_;
+
 }  // namespace
 
 bool is_loopback(const std::string& address) {
@@ -74,11 +199,16 @@ bool is_loopback(const std::string& address) {
 }
 
 struct Server::Impl {
-  httplib::Server http;
+  explicit Impl(double request_timeout_s) : http(request_timeout_s) {}
+  DeadlineHttpServer http;
 };
 
 Server::Server(ServerOptions options, Api& api)
-    : impl_(std::make_unique<Impl>()), options_(std::move(options)) {
+    : options_(std::move(options)) {
+  if (!(options_.request_timeout_s > 0 && options_.request_timeout_s <= 3600))
+    throw std::invalid_argument("request_timeout_s must be in (0, 3600] s, got " +
+                                std::to_string(options_.request_timeout_s));
+  impl_ = std::make_unique<Impl>(options_.request_timeout_s);
   auto& http = impl_->http;
   http.set_payload_max_length(options_.max_body_bytes);
   http.set_read_timeout(5);
@@ -93,7 +223,11 @@ Server::Server(ServerOptions options, Api& api)
   http.set_tcp_nodelay(true);
   const std::size_t max_body = options_.max_body_bytes;
 
+  http.set_logger([](const httplib::Request&, const httplib::Response&) {
+    DeadlineHttpServer::response_written();  // httplib logs after writing the response
+  });
   const auto handler = [&api](const httplib::Request& req, httplib::Response& res) {
+    DeadlineHttpServer::request_read();
     Request r;
     r.method = req.method;
     r.path = req.path;
@@ -243,5 +377,7 @@ bool Server::bind(std::string& error) {
 void Server::serve() { impl_->http.listen_after_bind(); }
 
 void Server::stop() { impl_->http.stop(); }
+
+std::size_t Server::requests_timed_out() const { return impl_->http.cut_off(); }
 
 }  // namespace ss::api

@@ -13,6 +13,11 @@ struct ServerOptions {
   std::string bind = "127.0.0.1";
   int port = 8080;  // 0: any free port (see Server::port())
   std::size_t max_body_bytes = 1 << 20;
+  // A request must arrive whole (request line, headers and body) within this many seconds
+  // of its connection opening or of the previous response on it; otherwise it is answered
+  // 408 and the connection closed. httplib's own timeout bounds each read only, so a client
+  // trickling a byte every few seconds would otherwise hold a connection thread forever.
+  double request_timeout_s = 10.0;
 };
 
 class Server {
@@ -27,6 +32,8 @@ class Server {
   int port() const { return port_; }
   void serve();  // blocks until stop()
   void stop();   // from any thread
+  // Connections answered 408 because their request did not arrive within request_timeout_s.
+  std::size_t requests_timed_out() const;
 
  private:
   struct Impl;

@@ -228,24 +228,31 @@ def limits(s, short):
     check(st == 200 and latency < 1.0,
           "with %d clients stalled mid-headers, GET /api/health answers %d in %.3f s" % (n, st, latency))
     # A trickler (one header byte every 2 s, under the per-read timeout) is cut off by the
-    # request time limit rather than held for as long as it likes.
+    # request time limit (10 s from the connection's opening) with a 408, not held for as long
+    # as it likes. The short version trickles faster (every 0.5 s) against the same limit.
     for c in slow:
         c.close()
-    if not short:
-        c = socket.create_connection(("127.0.0.1", s.port), timeout=60)
-        c.sendall(b"GET /api/health HTTP/1.1\r\nHost: x\r\nX-Slow: ")
-        t0 = time.time()
-        cut = None
-        while time.time() - t0 < 40:
-            try:
-                c.sendall(b"a")
-            except OSError:
-                cut = time.time() - t0
-                break
-            time.sleep(2)
-        c.close()
-        print("       a header trickled at 1 byte / 2 s: %s" % (
-            "cut off after %.0f s" % cut if cut is not None else "still connected after 40 s"))
+    pause = 0.5 if short else 2.0
+    c = socket.create_connection(("127.0.0.1", s.port), timeout=30)
+    c.sendall(b"GET /api/health HTTP/1.1\r\nHost: x\r\nX-Slow: ")
+    t0 = time.time()
+    cut = None
+    while time.time() - t0 < 30:
+        try:
+            c.sendall(b"a")
+        except OSError:
+            cut = time.time() - t0
+            break
+        time.sleep(pause)
+    try:
+        reply = c.recv(4096)
+    except OSError:
+        reply = b""
+    c.close()
+    check(cut is not None and cut < 13 and reply.startswith(b"HTTP/1.1 408"),
+          "a header trickled at 1 byte / %.1f s: %s, answer %r" % (
+              pause, "cut off after %.1f s" % cut if cut is not None else "still connected after 30 s",
+              reply.split(b"\r\n", 1)[0].decode("latin-1")))
 
 
 def main():
