@@ -183,6 +183,12 @@ void finish_result(Result& res, const System& sys, double wall_s, int64_t steps)
   res.timings["simd"] = pair_batch_isa();
   res.timings["threads"] = sys.config().threads;
   res.metrics["max_overlap_ratio"] = sys.max_overlap_ratio_seen();
+  // Where the overlap criterion is strained: per contact kind, and when (a diagnostic, so a
+  // series rather than metrics that campaigns would analyse).
+  json by_kind = json::object();
+  for (const auto& [kind, ratio] : sys.max_overlap_by_contact()) by_kind[kind] = ratio;
+  res.series["overlap"] = {{"max_ratio_by_contact", by_kind},
+                           {"time_of_max_ms", sys.max_overlap_time() * 1e3}};
   if (res.status != RunStatus::Ok) {
     // physics.md: the partial metrics of an unstable run are not reported as valid.
     res.series["partial_metrics"] = res.metrics;

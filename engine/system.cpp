@@ -528,6 +528,7 @@ void System::forces(bool kick) {
   tl_count_.assign(static_cast<size_t>(nt), 0);
   tl_wall_count_.assign(static_cast<size_t>(nt), 0);
   tl_wall_force_.assign(static_cast<size_t>(nt) * walls_.size(), Vec3{});
+  tl_wall_max_.assign(static_cast<size_t>(nt) * walls_.size(), 0.0);
   // The body's loops are work-shared (orphaned `omp for`); with one thread it runs without
   // entering a parallel region at all, which costs futex calls even for a team of one.
   auto body = [&]() {
@@ -772,20 +773,80 @@ void System::forces(bool kick) {
     }
   };
   run_team(nt, body);
-  double max_ov = 0;
+  // The largest overlap per contact kind ([0] pairs, [1 + w] wall w), and over all.
+  const size_t nw = walls_.size();
+  overlap_now_.assign(1 + nw, 0.0);
   size_t pairs = 0, walls = 0;
   for (int q = 0; q < nt; ++q) {
-    max_ov = std::max(max_ov, tl_max_[static_cast<size_t>(q)]);
-    pairs += tl_count_[static_cast<size_t>(q)];
-    walls += tl_wall_count_[static_cast<size_t>(q)];
+    const size_t tq = static_cast<size_t>(q);
+    overlap_now_[0] = std::max(overlap_now_[0], tl_max_[tq]);
+    for (size_t w = 0; w < nw; ++w) overlap_now_[1 + w] = std::max(overlap_now_[1 + w], tl_wall_max_[tq * nw + w]);
+    pairs += tl_count_[tq];
+    walls += tl_wall_count_[tq];
   }
-  last_overlap_ = max_ov;
+  last_overlap_ = *std::max_element(overlap_now_.begin(), overlap_now_.end());
   counts_.pair_contacts = pairs;
   counts_.wall_contacts = walls;
-  wall_force_.assign(walls_.size(), Vec3{});
+  wall_force_.assign(nw, Vec3{});
   for (int q = 0; q < nt; ++q)
-    for (size_t w = 0; w < walls_.size(); ++w) wall_force_[w] += tl_wall_force_[static_cast<size_t>(q) * walls_.size() + w];
-  max_overlap_seen_ = std::max(max_overlap_seen_, last_overlap_);
+    for (size_t w = 0; w < nw; ++w) wall_force_[w] += tl_wall_force_[static_cast<size_t>(q) * nw + w];
+  if (overlap_seen_.size() != 1 + nw) overlap_seen_.resize(1 + nw, 0.0);
+  for (size_t k = 0; k <= nw; ++k) overlap_seen_[k] = std::max(overlap_seen_[k], overlap_now_[k]);
+  // Not `!(<=)`: a NaN overlap is no new maximum (the step's own check reports it).
+  if (last_overlap_ > max_overlap_seen_) {
+    max_overlap_seen_ = last_overlap_;
+    max_overlap_time_ = time_;
+  }
+}
+
+std::vector<std::pair<std::string, double>> System::max_overlap_by_contact() const {
+  std::vector<std::pair<std::string, double>> out;
+  out.emplace_back("pairs", overlap_seen_.empty() ? 0.0 : overlap_seen_[0]);
+  for (size_t w = 0; w < walls_.size(); ++w)
+    out.emplace_back(walls_[w].name.empty() ? "wall_" + std::to_string(w) : walls_[w].name,
+                     1 + w < overlap_seen_.size() ? overlap_seen_[1 + w] : 0.0);
+  return out;
+}
+
+std::string System::describe_largest_overlap() const {
+  // A scan of every candidate pair and wall contact: only for the reason of an unstable run.
+  const auto um = [](double v) { return format_number(v * 1e6); };
+  const auto speed = [&](size_t i, Vec3 other) {
+    return norm(Vec3{p_.vx[i], p_.vy[i], p_.vz[i]} - other);
+  };
+  double best = -1;
+  std::string text;
+  for (size_t i = 0; i + 1 < ct_offset_.size() && i < p_.size(); ++i) {
+    for (int64_t k = ct_offset_[i]; k < ct_offset_[i + 1]; ++k) {
+      const size_t j = static_cast<size_t>(ct_index_[static_cast<size_t>(k)]);
+      const double dx = min_image(p_.x[j] - p_.x[i], period_[0], half_period_[0]);
+      const double dy = min_image(p_.y[j] - p_.y[i], period_[1], half_period_[1]);
+      const double dz = min_image(p_.z[j] - p_.z[i], period_[2], half_period_[2]);
+      const double delta = p_.r[i] + p_.r[j] - std::sqrt(dx * dx + dy * dy + dz * dz);
+      const double ratio = delta / (2.0 * std::min(p_.r[i], p_.r[j]));
+      if (!(ratio > best)) continue;
+      best = ratio;
+      text = "particles " + std::to_string(i) + " and " + std::to_string(j) + " (R " + um(p_.r[i]) +
+             " and " + um(p_.r[j]) + " um) at (" + um(p_.x[i]) + ", " + um(p_.y[i]) + ", " +
+             um(p_.z[i]) + ") um, approach speed " +
+             format_number(speed(i, Vec3{p_.vx[j], p_.vy[j], p_.vz[j]})) + " m/s";
+    }
+  }
+  for (size_t w = 0; w < walls_.size() && w < wall_lists_.size(); ++w) {
+    if (!walls_[w].active) continue;
+    for (const int32_t ii : wall_lists_[w].index) {
+      const size_t i = static_cast<size_t>(ii);
+      Vec3 nrm;
+      const double dist = box_contact(walls_[w].lo, walls_[w].hi, {p_.x[i], p_.y[i], p_.z[i]}, nrm);
+      const double ratio = (p_.r[i] - dist) / (2.0 * p_.r[i]);
+      if (!(ratio > best)) continue;
+      best = ratio;
+      text = "particle " + std::to_string(i) + " (R " + um(p_.r[i]) + " um) and wall " +
+             walls_[w].name + " at (" + um(p_.x[i]) + ", " + um(p_.y[i]) + ", " + um(p_.z[i]) +
+             ") um, speed against the wall " + format_number(speed(i, walls_[w].velocity)) + " m/s";
+    }
+  }
+  return best > 0 ? "delta/2R " + format_number(best) + " between " + text : "no contact";
 }
 
 // Called by every thread of the force region (an orphaned work-sharing loop).
@@ -826,7 +887,7 @@ void System::wall_forces(size_t w, int t) {
     ++contacts;
   }
   tl_wall_force_[static_cast<size_t>(t) * walls_.size() + w] += on_wall;
-  tl_max_[static_cast<size_t>(t)] = std::max(tl_max_[static_cast<size_t>(t)], max_ov);
+  tl_wall_max_[static_cast<size_t>(t) * walls_.size() + w] = max_ov;
   tl_wall_count_[static_cast<size_t>(t)] += contacts;
 }
 
@@ -924,7 +985,9 @@ void System::step() {
                std::isfinite(last_overlap_)
                    ? "overlap ratio delta/2R = " + format_number(last_overlap_) +
                          " above the abort threshold " + format_number(cfg_.overlap_abort) +
-                         " at step " + std::to_string(steps_) + " (time step too large or impact too fast)"
+                         " at step " + std::to_string(steps_) + ", t = " + format_number(time_ * 1e3) +
+                         " ms (time step too large or impact too fast); largest: " +
+                         describe_largest_overlap()
                    : "non-finite overlap (NaN/Inf) at step " + std::to_string(steps_));
   }
 }

@@ -6,6 +6,7 @@
 #include <limits>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "engine/contact_batch.hpp"
@@ -107,6 +108,14 @@ class System {
   const std::string& reason() const { return reason_; }
   double max_overlap_ratio_seen() const { return max_overlap_seen_; }
   double last_max_overlap_ratio() const { return last_overlap_; }
+  // Simulated time (s) at which max_overlap_ratio_seen() was reached.
+  double max_overlap_time() const { return max_overlap_time_; }
+  // The largest delta/2R seen per contact kind: "pairs" (2 min(R_i, R_j)), then each wall by
+  // name, in wall order.
+  std::vector<std::pair<std::string, double>> max_overlap_by_contact() const;
+  // The contact with the largest overlap now: which particles or wall, where, how fast. A
+  // scan of every contact, for the reason of an unstable run.
+  std::string describe_largest_overlap() const;
   ContactCounts contact_counts() const { return counts_; }
   // Force the particles exerted on wall w during the last force evaluation (N), e.g. the
   // blade force; zero for an inactive wall.
@@ -195,6 +204,9 @@ class System {
   std::vector<double> tl_max_, tl_disp_;  // per-thread partial results of parallel loops
   std::vector<size_t> tl_count_, tl_wall_count_;
   std::vector<Vec3> tl_wall_force_;  // [thread * walls + wall]
+  std::vector<double> tl_wall_max_;  // [thread * walls + wall]: the largest delta/2R
+  std::vector<double> overlap_now_, overlap_seen_;  // [0] pairs, [1 + w] wall w
+  double max_overlap_time_ = 0;
   std::vector<Vec3> wall_force_;
   const char* kernel_name_ = "";
 

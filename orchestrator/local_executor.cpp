@@ -53,6 +53,8 @@ LocalExecutor::LocalExecutor(LocalExecutorOptions options) : options_(std::move(
     throw std::runtime_error("worker binary '" + options_.worker_binary + "' is not executable");
   if (options_.threads_per_worker < 1 || options_.threads_per_worker > 256)
     throw std::runtime_error("threads_per_worker must be in [1, 256]");
+  if (options_.nice < 0 || options_.nice > 19)
+    throw std::runtime_error("nice must be in [0, 19], got " + std::to_string(options_.nice));
   make_dirs(options_.work_dir);
 }
 
@@ -112,6 +114,7 @@ JobHandle LocalExecutor::submit(const Job& job) {
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
   const pid_t parent = ::getpid();
+  const int nice_by = options_.nice;
 
   const pid_t pid = ::fork();
   if (pid < 0) {
@@ -135,6 +138,7 @@ JobHandle LocalExecutor::submit(const Job& job) {
     ::signal(SIGPIPE, SIG_DFL);
     ::signal(SIGTERM, SIG_DFL);
     ::signal(SIGINT, SIG_DFL);
+    if (nice_by > 0) (void)::nice(nice_by);  // a thin syscall wrapper; it cannot fail upward
     ::execv(argv[0], argv.data());
     ::_exit(127);
   }

@@ -761,12 +761,19 @@ json preset_spreading(const std::string& name) {
     j["heap_small_large_samples"] = 10;
     j["blade_force_points"] = 100;
   } else if (name == "spreading-standard") {
-    // The study's modulus and time step (as quick); the money goes into the knobs the study
-    // found to matter, the supply (and plate) length and the truncation of the distribution,
-    // taken beyond the finest levels it measured.
-    level(3.0, 3.0, 0.8, 1.8, 250.0, 10.0, 2e7, 0.3, 20.0, 15.0);
-    j["heap_sample_range"] = {0.0, 0.7};
-    j["powder"]["d_max_um"] = 60.0;
+    // Every knob at the finest setting the fidelity study's ladder measured (README "Accuracy
+    // against time"), so that a campaign here is the study's finest affordable level: width
+    // 300 um, supply and plate 0.9 mm, d_min 12 um, d_max 50 um, rest 10 ms, settle 6 ms; and
+    // E 6e7 with dt 0.2 instead of the ladder's 2e8 and 0.05, both within 2 spreads of those at
+    // a sixth of their cost, with the overlap criterion met with margin (0.0059 at 6e7 against
+    // 0.0081 at 2e7). The previous standard (3 mm supply and plate, d_min 10, d_max 60, E 2e7,
+    // dt 0.3; 26 CPU-min a run) went unstable in 1 of 2 runs (overlap 0.05).
+    level(0.9, 0.9, 0.15, 0.4, 300.0, 12.0, 6e7, 0.2, 10.0, 6.0);
+    j["powder"]["d_max_um"] = 50.0;
+    j["heap_samples"] = 4;
+    j["heap_sample_range"] = {0.0, 0.4};
+    j["heap_small_large_samples"] = 10;
+    j["blade_force_points"] = 100;
   } else if (name != "spreading-paper") {
     throw InputError("preset", "unknown spreading preset \"" + name + "\"");
   }

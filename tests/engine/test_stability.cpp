@@ -139,6 +139,61 @@ TEST(HardCases, ParticleLargerThanGapJammedUnderMovingBlade) {
 
 namespace {
 
+// Two particles overlapping each other by `pair_ratio` x 2R and a third overlapping the plate
+// by `wall_ratio` x 2R, all at rest without gravity, R = 10 um.
+std::unique_ptr<System> pressed(double pair_ratio, double wall_ratio, double abort) {
+  SystemConfig cfg;
+  for (auto& c : cfg.contact) c = {0.0, 0.5, 0.0, 0.5};
+  cfg.gravity = 0;
+  cfg.overlap_abort = abort;
+  auto sys = std::make_unique<System>(cfg);
+  const double R = 10e-6;
+  sys->add_particle(R, {0, 0, R - 2 * R * wall_ratio});
+  sys->add_particle(R, {100e-6, 0, 50e-6});
+  sys->add_particle(R, {100e-6 + 2 * R - 2 * R * pair_ratio, 0, 50e-6});
+  BoxWall plate;
+  plate.name = "plate";
+  plate.lo = {-1e-3, -1e-3, -1e-4};
+  plate.hi = {1e-3, 1e-3, 0};
+  sys->add_wall(plate);
+  sys->set_dt(0.1 * sys->rayleigh_dt());
+  sys->initialize();
+  return sys;
+}
+
+}  // namespace
+
+TEST(HardCases, OverlapIsReportedPerContactKindAndTheAbortNamesTheContact) {
+  {
+    // The wall contact is the larger one and above the threshold.
+    auto sys = pressed(0.01, 0.03, 0.02);
+    const auto kinds = sys->max_overlap_by_contact();
+    ASSERT_EQ(kinds.size(), 2u);
+    EXPECT_EQ(kinds[0].first, "pairs");
+    EXPECT_NEAR(kinds[0].second, 0.01, 1e-9);
+    EXPECT_EQ(kinds[1].first, "plate");
+    EXPECT_NEAR(kinds[1].second, 0.03, 1e-9);
+    EXPECT_NEAR(sys->max_overlap_ratio_seen(), 0.03, 1e-9);
+    EXPECT_EQ(sys->max_overlap_time(), 0.0);  // at rest, pushed apart: largest at the start
+    sys->run(1);
+    ASSERT_EQ(sys->status(), RunStatus::Unstable);
+    const std::string& why = sys->reason();
+    EXPECT_NE(why.find("abort threshold 0.02"), std::string::npos) << why;
+    EXPECT_NE(why.find("particle 0 (R 10 um) and wall plate"), std::string::npos) << why;
+  }
+  {
+    // The pair is the larger one.
+    auto sys = pressed(0.04, 0.01, 0.02);
+    EXPECT_NEAR(sys->max_overlap_by_contact()[0].second, 0.04, 1e-9);
+    EXPECT_NEAR(sys->max_overlap_by_contact()[1].second, 0.01, 1e-9);
+    sys->run(1);
+    ASSERT_EQ(sys->status(), RunStatus::Unstable);
+    EXPECT_NE(sys->reason().find("particles 1 and 2 (R 10 and 10 um)"), std::string::npos) << sys->reason();
+  }
+}
+
+namespace {
+
 std::unique_ptr<System> bed(int threads, bool general, double gamma, double mu_ro) {
   SystemConfig cfg;
   for (auto& c : cfg.contact) c = {gamma, 0.7, mu_ro, 0.6};

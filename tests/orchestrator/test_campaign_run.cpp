@@ -4,6 +4,9 @@
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
+
+#include <sstream>
+#include <sys/resource.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -15,6 +18,7 @@
 #include <map>
 #include <numbers>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include "orchestrator/campaign_plan.hpp"
@@ -514,4 +518,37 @@ TEST(LocalExecutorFds, WorkersInheritOnlyTheirStandardStreams) {
   ASSERT_FALSE(fds.empty()) << "the worker was not seen running";
   EXPECT_EQ(fds.count(leaky), 0u) << "the worker inherited the parent's descriptor " << leaky;
   EXPECT_TRUE(fds.count(1) && fds.count(2));
+}
+
+TEST(LocalExecutorNice, WorkersRunNicerThanTheOrchestrator) {
+  TempDir dir;
+  const auto plan = load_campaign(pull_off_campaign("nice", {0.6}));
+  for (const int by : {0, 10}) {
+    LocalExecutorOptions o{SS_BINARY, dir.path + "/work" + std::to_string(by), 1, 1, 2.0};
+    o.nice = by;
+    LocalExecutor executor(o);
+    const JobHandle h = executor.submit({plan.runs[0].hash, plan.runs[0].scene.dump(), 1, 60});
+    // /proc/PID/stat: field 19 is the nice value (after the command in parentheses).
+    long nice = -100;
+    for (int i = 0; i < 300 && nice == -100; ++i) {
+      std::this_thread::sleep_for(10ms);
+      if (slurp("/proc/" + std::to_string(h.id) + "/cmdline").find("worker") == std::string::npos)
+        continue;
+      const std::string stat = slurp("/proc/" + std::to_string(h.id) + "/stat");
+      std::istringstream rest(stat.substr(stat.rfind(')') + 2));
+      std::string field;
+      for (int f = 3; f <= 19 && rest >> field; ++f)
+        if (f == 19) nice = std::stol(field);
+    }
+    executor.cancel(h);
+    for (int i = 0; i < 500 && executor.poll(0.02).empty(); ++i) {
+    }
+    errno = 0;
+    const int own = ::getpriority(PRIO_PROCESS, 0);
+    ASSERT_NE(nice, -100) << "the worker was not seen running";
+    EXPECT_EQ(nice, std::min(19, own + by)) << "nice " << by;
+  }
+  LocalExecutorOptions bad{SS_BINARY, dir.path + "/bad", 1, 1, 2.0};
+  bad.nice = 20;
+  EXPECT_THROW(LocalExecutor{bad}, std::runtime_error);
 }

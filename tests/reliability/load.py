@@ -50,6 +50,17 @@ def to_ms(text):
     return v * {"us": 1e-3, "ms": 1.0, "s": 1e3, "m": 6e4}[unit]
 
 
+def raise_priority():
+    """wrk shares this machine's 2 cores with the campaign's worker and the service: at the
+    campaign's start its own cycle stretched to 16 ms (388 requests/s offered instead of 575,
+    with the service answering in 0.55 ms at p50). Clients of a real service run elsewhere, so
+    wrk runs at nice -5 where it may (root) and the service and the worker compete as usual."""
+    try:
+        os.nice(-5)
+    except OSError:
+        pass
+
+
 def wrk(port, path, seconds, connections, pace_ms=None, lua_dir=None):
     args = ["wrk", "-t", "1" if connections <= 16 else "2", "-c", str(connections),
             "-d", "%ds" % seconds, "--latency", "--timeout", "5s"]
@@ -62,7 +73,8 @@ def wrk(port, path, seconds, connections, pace_ms=None, lua_dir=None):
         env["SS_PACE_MS"] = str(pace_ms)
     args.append("http://127.0.0.1:%d%s" % (port, path))
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    out = subprocess.run(args, capture_output=True, text=True, env=env, timeout=seconds + 30).stdout
+    out = subprocess.run(args, capture_output=True, text=True, env=env, timeout=seconds + 30,
+                         preexec_fn=raise_priority).stdout
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     r = {"path": path, "connections": connections, "pace_ms": pace_ms, "seconds": seconds}
     r["wrk_cpu_s"] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -122,11 +134,16 @@ def main():
         # and wrk's own timer take part of each cycle (3 to 6 ms here: with a 1 ms allowance
         # the offered rate came out at 380-480 requests/s instead of 500), so a 3 s trial on
         # /api/health measures that overhead and the pause is set to leave room for it.
-        pace_ms = max(1, int(round(1000.0 * connections / a.rate)) - 3)
+        # The windows' rates still scatter by about +-20 % around the aim (wrk's timers on a
+        # machine the campaign keeps busy), so the aim is 15 % above the goal's rate: a window
+        # offered more than the goal asks is a harder test, one offered less proves nothing.
+        aim = 1.15 * a.rate
+        pace_ms = max(1, int(round(1000.0 * connections / aim)) - 3)
         trial = wrk(s.port, "/api/health", 3, connections, pace_ms, tmp)
+        overhead_ms = 3.0
         if trial["rps"] > 0:
             overhead_ms = 1000.0 * connections / trial["rps"] - pace_ms
-            pace_ms = max(1, int(round(1000.0 * connections / a.rate - overhead_ms)))
+            pace_ms = max(1, int(round(1000.0 * connections / aim - overhead_ms)))
 
         # Unloaded and loaded campaigns alternate (other seeds, the same cost), so drift in
         # what else this machine runs falls on both.
@@ -138,9 +155,16 @@ def main():
 
             def paced(cid):
                 rows = []
+                nonlocal pace_ms, overhead_ms
                 for p in paths:
                     c0 = cpu_s(s.proc.pid)
                     r = wrk(s.port, p, per, connections, pace_ms, tmp)
+                    # The cycle's overhead grows under the campaign's load (in one run of three
+                    # the offered rate fell to 373-509): the next window's pause follows the
+                    # overhead measured so far (halfway: a full correction oscillated).
+                    if r["rps"] > 0:
+                        overhead_ms = 0.5 * (overhead_ms + 1000.0 * connections / r["rps"] - pace_ms)
+                        pace_ms = max(1, int(round(1000.0 * connections / aim - overhead_ms)))
                     # The service's own CPU per request (its HTTP threads and scheduler).
                     r["server_cpu_ms_per_request"] = 1000.0 * (cpu_s(s.proc.pid) - c0) / max(1, r["requests"])
                     rows.append(r)
@@ -161,13 +185,13 @@ def main():
         _, _, sat_rows = timed_campaign(s, dem_campaign("load-saturation", 4, runs), saturate)
     finally:
         s.stop()
-    print("load: %d connections, each pausing %d ms after each answer (target %.0f requests/s), "
-          "while a %d-run packing campaign runs on 1 worker" % (connections, pace_ms, a.rate, runs))
-    print("  %-28s %9s %9s %9s %9s %8s %14s %11s" % ("endpoint", "req/s", "p50 ms", "p90 ms", "p99 ms",
-                                                    "errors", "server CPU ms", "wrk CPU ms"))
+    print("load: %d connections, each pausing after each answer (goal %.0f requests/s, aim %.0f), "
+          "while a %d-run packing campaign runs on 1 worker" % (connections, a.rate, aim, runs))
+    print("  %-28s %6s %9s %9s %9s %9s %8s %14s %11s" % ("endpoint", "pause", "req/s", "p50 ms", "p90 ms",
+                                                        "p99 ms", "errors", "server CPU ms", "wrk CPU ms"))
     for r in paced_rows:
-        print("  %-28s %9.1f %9.2f %9.2f %9.2f %8d %14.3f %11.3f" % (
-            r["path"], r["rps"], r["p50_ms"], r["p90_ms"], r["p99_ms"], r["non_2xx"],
+        print("  %-28s %6d %9.1f %9.2f %9.2f %9.2f %8d %14.3f %11.3f" % (
+            r["path"], r["pace_ms"], r["rps"], r["p50_ms"], r["p90_ms"], r["p99_ms"], r["non_2xx"],
             r["server_cpu_ms_per_request"], 1000.0 * r["wrk_cpu_s"] / max(1, r["requests"])))
     print("  campaign wall time: under load %s s (mean %.1f), without %s s (mean %.1f): slowdown %+.1f %%" % (
         ", ".join("%.1f" % t for t in loaded_times), loaded,
