@@ -18,10 +18,9 @@ struct LocalExecutorOptions {
   std::size_t workers = 0;    // 0: the number of cores
   int threads_per_worker = 1;
   double kill_grace_s = 5;  // SIGTERM to SIGKILL
-  // Workers run this much nicer than the orchestrator (0 to 19), so that the service, its API
-  // and the scheduler on the same machine stay responsive while every core computes: under a
-  // CPU-bound worker per core, a request otherwise waits for the kernel's scheduling period
-  // (p99 above 20 ms on 2 cores). An otherwise idle machine runs the workers as fast.
+  // Workers run this much nicer than the orchestrator (0 to 19): the service, its API and the
+  // scheduler on the same machine come first when every core computes (they need little CPU);
+  // an otherwise idle machine runs the workers as fast.
   int nice = 10;
 };
 
