@@ -738,16 +738,20 @@ json preset_spreading(const std::string& name) {
     j["rest_time_ms"] = rest_ms;
     j["settle_time_ms"] = settle_ms;
   };
+  // Short plates (up to about 1 mm): fewer samples, and the heap (about 0.3 mm long) must still
+  // end on the plate.
+  auto short_plate = [&](double d_max) {
+    j["powder"]["d_max_um"] = d_max;
+    j["heap_samples"] = 4;
+    j["heap_sample_range"] = {0.0, 0.4};
+    j["heap_small_large_samples"] = 10;
+    j["blade_force_points"] = 100;
+  };
   if (name == "spreading-smoke") {
     // CI: seconds. Large, few particles, a soft modulus and the shortest rest that covers the
     // release; four recoating-angle samples.
     level(0.6, 0.6, 0.15, 0.4, 200.0, 15.0, 2e6, 0.2, 6.0, 3.0);
-    j["powder"]["d_max_um"] = 40.0;
-    j["heap_samples"] = 4;
-    // Short plates: the heap (about 0.3 mm long here) must still end on the plate.
-    j["heap_sample_range"] = {0.0, 0.4};
-    j["heap_small_large_samples"] = 10;
-    j["blade_force_points"] = 100;
+    short_plate(40.0);
   } else if (name == "spreading-quick") {
     // From the fidelity study (experiments/accuracy, README "Accuracy against time"): per knob
     // the cheapest setting whose metrics stay within 2 replicate spreads of the finest one
@@ -755,11 +759,7 @@ json preset_spreading(const std::string& name) {
     // criterion, 0.024, and changed the OAT conclusions), dt 0.3, a 0.9 mm supply (0.6 moved
     // D43), d_min 12 um (15 moved RA_attack), the smoke plate, width, d_max, rest and settle.
     level(0.9, 0.6, 0.15, 0.4, 200.0, 12.0, 2e7, 0.3, 6.0, 3.0);
-    j["powder"]["d_max_um"] = 40.0;
-    j["heap_samples"] = 4;
-    j["heap_sample_range"] = {0.0, 0.4};
-    j["heap_small_large_samples"] = 10;
-    j["blade_force_points"] = 100;
+    short_plate(40.0);
   } else if (name == "spreading-standard") {
     // Every knob at the finest setting the fidelity study's ladder measured (README "Accuracy
     // against time"), so that a campaign here is the study's finest affordable level: width
@@ -769,11 +769,7 @@ json preset_spreading(const std::string& name) {
     // 0.0081 at 2e7). The previous standard (3 mm supply and plate, d_min 10, d_max 60, E 2e7,
     // dt 0.3; 26 CPU-min a run) went unstable in 1 of 2 runs (overlap 0.05).
     level(0.9, 0.9, 0.15, 0.4, 300.0, 12.0, 6e7, 0.2, 10.0, 6.0);
-    j["powder"]["d_max_um"] = 50.0;
-    j["heap_samples"] = 4;
-    j["heap_sample_range"] = {0.0, 0.4};
-    j["heap_small_large_samples"] = 10;
-    j["blade_force_points"] = 100;
+    short_plate(50.0);
   } else if (name != "spreading-paper") {
     throw InputError("preset", "unknown spreading preset \"" + name + "\"");
   }

@@ -59,6 +59,15 @@ def effects(rep, metric):
     return out
 
 
+def reference(rep, metric):
+    """The reference point's mean, replicate sd and run count (the OAT point shared by every
+    factor: the one with the most runs)."""
+    for e in rep.get("oat", {}).get(metric, {}).values():
+        k = max(range(len(e["n"])), key=lambda i: e["n"][i])
+        return {"mean": e["mean"][k], "std": e["std"][k], "runs": e["n"][k]}
+    return None
+
+
 def compare(level, fine):
     factors = sorted(fine)
     if set(level) != set(fine):
@@ -126,6 +135,30 @@ def main(argv):
             md.append(f"| {name} | `{m}` | {f(n['same_initial_state']['std'])} ({n['same_initial_state']['runs']}) | "
                       f"{f(n['new_generation']['std'])} ({n['new_generation']['runs']}) | "
                       f"{f(n.get('generation_to_state_ratio'))} |")
+    # The reference parameters at each level against the finest: how far a level's own metrics
+    # are from the finest's, in units of the finest level's replicate sd (the preset rule:
+    # within 2). This is the knobs' combined effect, where the ladder moves each alone.
+    md += ["", "| level | metric | reference mean (sd, runs) | finest's mean (sd) | deviation in finest sd | within 2 |",
+           "| --- | --- | --- | --- | --- | --- |"]
+    for name, rep in runs.items():
+        if name == finest:
+            continue
+        for m in metrics:
+            r, f = reference(rep, m), reference(runs[finest], m)
+            if not r or not f or not f["std"]:
+                continue
+            dev = abs(r["mean"] - f["mean"]) / f["std"]
+            result["levels"][name].setdefault("reference_deviation", {})[m] = {
+                "mean": r["mean"], "std": r["std"], "runs": r["runs"], "finest_mean": f["mean"],
+                "finest_std": f["std"], "deviation": dev, "within_2": dev <= 2}
+            md.append(f"| {name} | `{m}` | {r['mean']:.4g} ({r['std']:.3g}, {r['runs']}) | "
+                      f"{f['mean']:.4g} ({f['std']:.3g}) | {dev:.2f} | {'yes' if dev <= 2 else '**no**'} |")
+    # What each report left out (a point without a value: an unstable or failed run).
+    notes = [(name, n) for name, rep in runs.items() for n in rep.get("notes", [])]
+    if notes:
+        md += ["", "Left out by the reports:"] + [f"- {name}: {n}" for name, n in notes]
+        for name, n in notes:
+            result["levels"][name].setdefault("notes", []).append(n)
     text = "\n".join(md) + "\n"
     if "--json" in opts:
         with open(opts["--json"], "w") as f:

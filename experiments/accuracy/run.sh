@@ -9,8 +9,8 @@
 # --small: a seconds-long version on a tiny scene, for CI (it checks that the study runs and
 #          that its figures are sane, not the figures themselves).
 # --with-quick: also the OAT at the spreading-quick level (about half an hour on 2 cores).
-# --with-standard: also the OAT at the spreading-standard level (13 runs of 15-29 CPU-minutes
-#   each: hours; it is resumable, so it can be run in several sittings).
+# --with-standard: also the OAT at the spreading-standard level, the finest (13 runs of about
+#   2.7 CPU-minutes each: about 20 minutes on 2 cores; resumable).
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"

@@ -465,7 +465,7 @@ TEST(CampaignPlan, IntegerFieldsStayIntegers) {
 }
 
 TEST(CampaignPlan, ExperimentFilesAreValid) {
-  for (const char* name : {"ishigami-sobol", "reference-oat-smoke", "reference-oat-quick"}) {
+  for (const char* name : {"ishigami-sobol", "reference-oat-smoke", "reference-oat-quick", "reference-oat-standard"}) {
     const std::string path =
         std::string(SS_SOURCE_DIR) + "/experiments/campaigns/" + name + ".json";
     std::ifstream f(path);
