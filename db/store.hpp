@@ -171,9 +171,10 @@ class Store {
                                const std::vector<PointRun>& points);
   std::optional<Campaign> get_campaign(std::int64_t id);
   std::vector<Campaign> list_campaigns();  // newest first
-  // Changes whenever the store's contents may have changed: commits by any other connection
-  // (SQLite's data_version) or rows written through this one (total changes). Equal stamps
-  // mean equal contents, so a reader may reuse what it computed from them.
+  // Changes whenever the store's contents may have changed: any commit, through this Store or
+  // any other connection (SQLite's data_version, read on a connection of its own so that the
+  // check never waits for this Store's other queries). Equal stamps mean equal contents, so a
+  // reader may reuse what it computed from them.
   std::pair<std::int64_t, std::int64_t> change_stamp();
   // For queued/running/done/failed. Cancelling goes through cancel_campaign(), and a
   // cancelled campaign stays cancelled.
@@ -246,8 +247,11 @@ class Store {
 
  private:
   void insert_points(std::int64_t campaign_id, const std::vector<PointRun>& points);
+  int busy_timeout_ms_;
   std::mutex mutex_;
   Connection conn_;
+  std::mutex stamp_mutex_;
+  std::optional<Connection> stamp_conn_;  // change_stamp()'s own, opened at its first call
 };
 
 }  // namespace ss::db

@@ -77,6 +77,12 @@ fi
 
 echo "== fidelity ladder ($ladder) into $db"
 "$bin" campaign run "$ladder" --db "$db" --workers "$workers"
+if [ "$small" = 0 ]; then
+  # The rest ended by a kinetic-energy threshold instead of a fixed time (its own OAT: a scene
+  # needs a threshold in its base for the threshold to be a factor).
+  echo "== rest by kinetic-energy threshold ($here/fidelity-rest-ke.json)"
+  "$bin" campaign run "$here/fidelity-rest-ke.json" --db "$db" --workers "$workers"
+fi
 levels=()
 for spec in "${oats[@]}"; do
   level="${spec%%=*}"
@@ -90,6 +96,10 @@ ladder_name="$("$py" -c 'import json,sys; print(json.load(open(sys.argv[1]))["na
 echo "== accuracy against cost"
 "$py" "$here/analyze.py" "$db" "$ladder_name" --json "$out/fidelity-ladder.json" \
   --markdown "$out/fidelity-ladder.md"
+if [ "$small" = 0 ]; then
+  "$py" "$here/analyze.py" "$db" fidelity-rest-ke --json "$out/fidelity-rest-ke.json" \
+    --markdown "$out/fidelity-rest-ke.md"
+fi
 echo "== do the conclusions survive?"
 "$py" "$here/conclusions.py" "$bin" "${levels[@]}" --json "$out/conclusions.json" \
   --markdown "$out/conclusions.md"
