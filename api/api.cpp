@@ -724,11 +724,34 @@ Response Api::get_run(const std::string& hash) {
   return json_response(200, j);
 }
 
+// What each spreading level is for, from the fidelity study (README "Accuracy against time"):
+// a level whose OAT conclusions disagreed with the finest level's is not a default for
+// sensitivity campaigns.
+json preset_use(const std::string& name) {
+  if (name == "spreading-smoke")
+    return {{"sensitivity_default", false},
+            {"note", "plumbing and CI only: E 2e6 Pa breaks the 1 % overlap criterion"}};
+  if (name == "spreading-quick")
+    return {{"sensitivity_default", false},
+            {"note", "quick looks: its OAT conclusions disagreed with spreading-standard's in the "
+                     "fidelity study (only the plate friction's lead on the bed held)"}};
+  if (name == "spreading-standard")
+    return {{"sensitivity_default", true},
+            {"note", "the default for sensitivity campaigns: the fidelity study's finest level "
+                     "(about 2.6 CPU-min a run)"}};
+  if (name == "spreading-paper")
+    return {{"sensitivity_default", false},
+            {"note", "the reference scene (about 3e13 particle-steps: weeks of CPU)"}};
+  return json::object();
+}
+
 Response Api::presets() {
   json list = json::array();
   for (const auto& name : preset_names()) {
     const json scene = preset_scene(name);
-    list.push_back({{"name", name}, {"kind", scene.value("kind", "")}, {"scene", scene}});
+    json entry = {{"name", name}, {"kind", scene.value("kind", "")}, {"scene", scene}};
+    if (const json use = preset_use(name); !use.empty()) entry["use"] = use;
+    list.push_back(std::move(entry));
   }
   json contacts = json::array();
   for (const char* t : campaign::kContactTypes) contacts.push_back(t);

@@ -191,7 +191,7 @@ constexpr const char* kDocument = R"JSON({
       "responses": {"200": {"description": "ok", "content": {"application/json": {"schema": {"type": "object"}}}}}}},
     "/api/openapi.json": {"get": {"summary": "This document",
       "responses": {"200": {"description": "OpenAPI 3 document", "content": {"application/json": {"schema": {"type": "object"}}}}}}},
-    "/api/presets": {"get": {"summary": "Scene presets with their complete scenes, contact parameters and types, designs",
+    "/api/presets": {"get": {"summary": "Scene presets with their complete scenes (spreading levels with use: sensitivity_default, note), contact parameters and types, designs",
       "responses": {"200": {"description": "presets", "content": {"application/json": {"schema": {"type": "object"}}}}}}},
     "/api/campaigns": {
       "get": {"summary": "All campaigns with progress, newest first",

@@ -120,7 +120,17 @@ function submitForm(info, onCreated) {
   const presets = info.presets;
   const state = { factors: [] };
   const name = el('input', { name: 'name', required: true, size: 28 });
-  const preset = el('select', { name: 'preset' }, presets.map((p) => el('option', { value: p.name, text: `${p.name} (${p.kind})` })));
+  const preset = el('select', { name: 'preset' }, presets.map((p) => el('option', {
+    value: p.name, text: `${p.name} (${p.kind})${p.use && p.use.sensitivity_default ? ', default for sensitivity' : ''}`,
+  })));
+  // What a spreading level is for, from the fidelity study.
+  const presetNote = el('small', { class: 'muted preset-note' });
+  const showNote = () => {
+    const p = presets.find((q) => q.name === preset.value);
+    presetNote.textContent = p && p.use ? p.use.note : '';
+  };
+  preset.addEventListener('change', showNote);
+  showNote();
   const design = el('select', { name: 'design' }, info.designs.map((d) => el('option', { value: d, text: d })));
   const n = el('input', { name: 'n', type: 'number', min: 1, value: 64, size: 6 });
   const r = el('input', { name: 'r', type: 'number', min: 1, value: 10, size: 6 });
@@ -193,6 +203,7 @@ function submitForm(info, onCreated) {
   } },
   el('fieldset', {}, el('label', {}, 'name', name), el('label', {}, 'preset', preset), el('label', {}, 'design', design),
      el('label', {}, 'n (lhs, sobol)', n), el('label', {}, 'r (morris)', r), el('label', {}, 'levels (morris)', levels), el('label', {}, 'seed', seed)),
+  presetNote,
   el('fieldset', {}, el('label', {}, 'same initial state', same), el('label', {}, 'new generations', gen), el('label', {}, 'every point', everyPoint)),
   el('h3', { text: 'Factors' }), factorsBox, paramList,
   el('p', {}, el('button', { type: 'button', class: 'secondary', text: '+ factor', onclick: () => { state.factors.push({ param: '', contact: '', levels: '', bounds: '' }); drawFactors(); build(); } })),

@@ -1060,6 +1060,15 @@ TEST_F(ApiTest, OpenApiDocumentMatchesTheRoutes) {
   std::set<std::string> names;
   for (const auto& p : presets["presets"]) names.insert(p["name"].get<std::string>());
   EXPECT_TRUE(names.count("function") && names.count("spreading-smoke"));
+  // The fidelity study's verdict travels with the presets: standard alone is the default for
+  // sensitivity campaigns.
+  for (const auto& p : presets["presets"]) {
+    const std::string n = p["name"];
+    if (n.rfind("spreading-", 0) != 0) continue;
+    ASSERT_TRUE(p.contains("use")) << n;
+    EXPECT_EQ(p["use"]["sensitivity_default"].get<bool>(), n == "spreading-standard") << n;
+    EXPECT_FALSE(p["use"]["note"].get<std::string>().empty()) << n;
+  }
 }
 
 TEST_F(ApiTest, CancelStopsACampaignAndRestartResumesAnother) {
