@@ -131,7 +131,18 @@ try {
   await page.waitForSelector('body[data-ready="campaigns"]');
   const demo = await api('api/campaigns');
   check(demo.length === 4, `the demo submitted 4 campaigns (got ${demo.length})`);
+  // The fidelity study's verdict beside the preset: standard is the default for sensitivity.
+  const presetInfo = await api('api/presets');
+  for (const name of ['spreading-standard', 'spreading-quick']) {
+    await page.selectOption('select[name=preset]', name);
+    const note = (await page.textContent('.preset-note')) || '';
+    const want = presetInfo.presets.find((p) => p.name === name).use.note;
+    check(note === want, `the form shows ${name}'s use beside the preset ("${note.slice(0, 40)}...")`);
+  }
+  const standardLabel = await page.textContent('select[name=preset] option[value="spreading-standard"]');
+  check(standardLabel.includes('default for sensitivity'), `spreading-standard is labelled the default for sensitivity (${standardLabel})`);
   await page.selectOption('select[name=preset]', 'function');
+  check(((await page.textContent('.preset-note')) || '') === '', 'no note for a preset the study did not judge');
   await page.selectOption('select[name=design]', 'oat');
   await page.fill('input[name=same_initial_state]', '2');
   await page.fill('input[name=name]', 'browser-form-oat');
