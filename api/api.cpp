@@ -308,20 +308,18 @@ Response Api::handle(const Request& req) {
     if (!cacheable) return dispatch(req);
     // The stamp is read before the answer is computed: data written meanwhile changes the
     // stamp, so the next read recomputes (never the other way round).
-    const auto stamp = store_.change_stamp();
-    const std::int64_t active = runner_.active_campaign ? runner_.active_campaign() : 0;
+    const DataKey key{store_.change_stamp(),
+                      runner_.active_campaign ? runner_.active_campaign() : 0};
     {
       std::unique_lock lock(cache_mutex_);
       for (;;) {
         const auto it = cache_.find(req.path);
-        if (it != cache_.end() && it->second.stamp == stamp && it->second.active == active)
-          return it->second.response;
+        if (it != cache_.end() && it->second.key == key) return it->second.response;
         const auto f = in_flight_.find(req.path);
-        if (f == in_flight_.end()) break;
-        if (f->second.stamp != stamp || f->second.active != active) break;  // other data: compute
+        if (f == in_flight_.end() || !(f->second == key)) break;  // none, or other data: compute
         cache_cv_.wait(lock);  // the same data are being answered: wait for that answer
       }
-      in_flight_[req.path] = InFlight{stamp, active};
+      in_flight_[req.path] = key;
     }
     Response r;
     try {
@@ -335,11 +333,10 @@ Response Api::handle(const Request& req) {
     {
       std::lock_guard lock(cache_mutex_);
       const auto f = in_flight_.find(req.path);
-      if (f != in_flight_.end() && f->second.stamp == stamp && f->second.active == active)
-        in_flight_.erase(f);
+      if (f != in_flight_.end() && f->second == key) in_flight_.erase(f);
       if (r.status == 200) {
         if (cache_.size() >= 1024) cache_.clear();
-        cache_[req.path] = Cached{stamp, active, r};
+        cache_[req.path] = Cached{key, r};
       } else {
         cache_.erase(req.path);
       }

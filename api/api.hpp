@@ -90,21 +90,21 @@ class Api {
   // Answers of the campaign read endpoints (GET /api/campaigns..., no query), kept with the
   // store's change stamp and the active campaign they were computed from: a repeated read of
   // unchanged data costs a stamp check instead of queries and serialisation. Only 200s.
-  struct Cached {
-    std::pair<std::int64_t, std::int64_t> stamp;
-    std::int64_t active = 0;
-    Response response;
+  struct DataKey {
+    std::int64_t stamp = 0;   // db::Store::change_stamp()
+    std::int64_t active = 0;  // the active campaign
+    bool operator==(const DataKey&) const = default;
   };
-  // One computation per path and stamp at a time: when the data change, the requests in
-  // flight wait for the first one's answer instead of all querying the store at once.
-  struct InFlight {
-    std::pair<std::int64_t, std::int64_t> stamp;
-    std::int64_t active = 0;
+  struct Cached {
+    DataKey key;
+    Response response;
   };
   std::mutex cache_mutex_;
   std::condition_variable cache_cv_;
   std::unordered_map<std::string, Cached> cache_;
-  std::unordered_map<std::string, InFlight> in_flight_;
+  // One computation per path and data at a time: when the data change, the requests in
+  // flight wait for the first one's answer instead of all querying the store at once.
+  std::unordered_map<std::string, DataKey> in_flight_;
 };
 
 // RFC 4180 field: quoted when it holds a comma, a quote, CR or LF (quotes doubled).

@@ -287,19 +287,18 @@ std::optional<Campaign> Store::get_campaign(std::int64_t id) {
   });
 }
 
-std::pair<std::int64_t, std::int64_t> Store::change_stamp() {
+std::int64_t Store::change_stamp() {
   // On a connection of its own, opened at the first call: a reader that only checks the stamp
   // (the API's answer cache, on every request) never waits for another thread's queries on the
   // main connection. Its data_version moves with every commit of every other connection, this
-  // Store's main one included, so the second element (kept for the signature) is always 0.
+  // Store's main one included.
   return guarded(stamp_mutex_, "change_stamp", [&] {
     if (!stamp_conn_) {
       stamp_conn_.emplace(conn_.path());
       stamp_conn_->set_busy_timeout(busy_timeout_ms_);
     }
     auto s = stamp_conn_->prepare("PRAGMA data_version");
-    const std::int64_t version = s.step() ? s.int64_at(0) : -1;
-    return std::pair<std::int64_t, std::int64_t>{version, 0};
+    return s.step() ? s.int64_at(0) : std::int64_t{-1};
   });
 }
 

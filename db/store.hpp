@@ -175,7 +175,7 @@ class Store {
   // any other connection (SQLite's data_version, read on a connection of its own so that the
   // check never waits for this Store's other queries). Equal stamps mean equal contents, so a
   // reader may reuse what it computed from them.
-  std::pair<std::int64_t, std::int64_t> change_stamp();
+  std::int64_t change_stamp();
   // For queued/running/done/failed. Cancelling goes through cancel_campaign(), and a
   // cancelled campaign stays cancelled.
   void set_campaign_status(std::int64_t id, CampaignStatus status);

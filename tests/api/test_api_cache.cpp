@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
-#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
@@ -12,23 +11,11 @@
 
 #include "api/api.hpp"
 #include "db/store.hpp"
+#include "tests/temp_dir.hpp"
 
 namespace {
 
 using nlohmann::json;
-
-struct TempDir {
-  std::filesystem::path path;
-  TempDir() {
-    char tmpl[] = "/tmp/ss-api-cache-XXXXXX";
-    if (!mkdtemp(tmpl)) throw std::runtime_error("mkdtemp failed");
-    path = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path, ec);
-  }
-};
 
 ss::db::PointRun point(const std::string& hash, std::int64_t index) {
   ss::db::PointRun p;
@@ -52,8 +39,8 @@ json get(ss::api::Api& api, const std::string& path) {
 }  // namespace
 
 TEST(ApiCache, CampaignReadsFollowWritesFromAnyConnectionAndTheActiveCampaign) {
-  TempDir dir;
-  const std::string file = (dir.path / "store.db").string();
+  ss::testing::TempDir dir{"ss-api-cache"};
+  const std::string file = dir.file("store.db");
   ss::db::Store served(file);  // the API's connection
   ss::db::Store other(file);   // e.g. the campaign runner's, or another process
   std::atomic<std::int64_t> active{0};
@@ -98,8 +85,8 @@ TEST(ApiCache, CampaignReadsFollowWritesFromAnyConnectionAndTheActiveCampaign) {
 TEST(ApiCache, ConcurrentReadersDuringWritesNeitherHangNorSeeStaleAnswers) {
   // Readers share one computation per change; none may wait forever, and once the writer
   // stops, every reader sees its last write.
-  TempDir dir;
-  const std::string file = (dir.path / "store.db").string();
+  ss::testing::TempDir dir{"ss-api-cache"};
+  const std::string file = dir.file("store.db");
   ss::db::Store served(file);
   ss::db::Store other(file);
   ss::api::Api api({}, served, {});

@@ -10,7 +10,6 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <filesystem>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -18,6 +17,7 @@
 #include "api/api.hpp"
 #include "api/server.hpp"
 #include "db/store.hpp"
+#include "tests/temp_dir.hpp"
 
 namespace {
 
@@ -26,19 +26,6 @@ using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
-
-struct TempDir {
-  std::filesystem::path path;
-  TempDir() {
-    char tmpl[] = "/tmp/ss-api-deadline-XXXXXX";
-    if (!mkdtemp(tmpl)) throw std::runtime_error("mkdtemp failed");
-    path = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path, ec);
-  }
-};
 
 // A blocking TCP client with a receive timeout.
 class Client {
@@ -84,7 +71,7 @@ class Client {
 class ServerFixture {
  public:
   explicit ServerFixture(double request_timeout_s)
-      : store_((dir_.path / "store.db").string()), api_({}, store_, runner()) {
+      : store_(dir_.file("store.db")), api_({}, store_, runner()) {
     ss::api::ServerOptions o;
     o.port = 0;
     o.request_timeout_s = request_timeout_s;
@@ -109,7 +96,7 @@ class ServerFixture {
     r.wake_calibrations = [] {};
     return r;
   }
-  TempDir dir_;
+  ss::testing::TempDir dir_{"ss-api-deadline"};
   ss::db::Store store_;
   ss::api::Api api_;
   std::unique_ptr<ss::api::Server> server_;
@@ -179,8 +166,8 @@ TEST(ServerDeadline, KeepAliveClockRestartsWithEveryResponse) {
 }
 
 TEST(ServerDeadline, ALimitOutsideItsRangeIsRefused) {
-  TempDir dir;
-  ss::db::Store store((dir.path / "store.db").string());
+  ss::testing::TempDir dir{"ss-api-deadline"};
+  ss::db::Store store(dir.file("store.db"));
   ss::api::Api api({}, store, {});
   for (const double bad : {0.0, -1.0, 3601.0}) {
     ss::api::ServerOptions o;

@@ -22,27 +22,11 @@
 #include "db/schema.hpp"
 #include "db/sqlite.hpp"
 #include "db/store.hpp"
+#include "tests/temp_dir.hpp"
 
 namespace {
 
 using namespace ss::db;
-
-class TempDir {
- public:
-  TempDir() {
-    char tmpl[] = "/tmp/ss-db-test-XXXXXX";
-    if (!mkdtemp(tmpl)) throw std::runtime_error("mkdtemp failed");
-    path_ = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  std::filesystem::path path_;
-};
 
 std::string hash_of(int i) {
   char buf[32];
@@ -85,7 +69,7 @@ RunStatus status_of(Store& store, const std::string& hash) {
 
 class StoreTest : public ::testing::Test {
  protected:
-  TempDir dir_;
+  ss::testing::TempDir dir_{"ss-db-test"};
   std::string path_ = dir_.file("spreadsense.db");
 };
 
@@ -140,7 +124,7 @@ TEST_F(StoreTest, ReopeningKeepsDataAndAppliesNoMigration) {
 }
 
 TEST(Migrate, FailedStepRollsBackToThePreviousVersion) {
-  TempDir dir;
+  ss::testing::TempDir dir{"ss-db-test"};
   const std::string path = dir.file("m.db");
   const Migration broken[] = {
       {1, "CREATE TABLE a (x); INSERT INTO a VALUES (1);"},
