@@ -125,12 +125,6 @@ function submitForm(info, onCreated) {
   })));
   // What a spreading level is for, from the fidelity study.
   const presetNote = el('small', { class: 'muted preset-note' });
-  const showNote = () => {
-    const p = presets.find((q) => q.name === preset.value);
-    presetNote.textContent = p && p.use ? p.use.note : '';
-  };
-  preset.addEventListener('change', showNote);
-  showNote();
   const design = el('select', { name: 'design' }, info.designs.map((d) => el('option', { value: d, text: d })));
   const n = el('input', { name: 'n', type: 'number', min: 1, value: 64, size: 6 });
   const r = el('input', { name: 'r', type: 'number', min: 1, value: 10, size: 6 });
@@ -145,6 +139,12 @@ function submitForm(info, onCreated) {
   const paramList = el('datalist', { id: 'param-list' });
 
   const currentPreset = () => presets.find((p) => p.name === preset.value);
+  const showNote = () => {
+    const p = currentPreset();
+    presetNote.textContent = p && p.use ? p.use.note : '';
+  };
+  preset.addEventListener('change', showNote);
+  showNote();
   const usesLevels = () => ['oat', 'full_factorial'].includes(design.value);
 
   function build() {

@@ -4,10 +4,8 @@
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
-
-#include <sstream>
-#include <sys/resource.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -543,8 +541,7 @@ TEST(LocalExecutorNice, WorkersRunNicerThanTheOrchestrator) {
     executor.cancel(h);
     for (int i = 0; i < 500 && executor.poll(0.02).empty(); ++i) {
     }
-    errno = 0;
-    const int own = ::getpriority(PRIO_PROCESS, 0);
+    const int own = ::getpriority(PRIO_PROCESS, 0);  // this test's own nice value
     ASSERT_NE(nice, -100) << "the worker was not seen running";
     EXPECT_EQ(nice, std::min(19, own + by)) << "nice " << by;
   }

@@ -138,12 +138,16 @@ def main():
         # machine the campaign keeps busy), so the aim is 15 % above the goal's rate: a window
         # offered more than the goal asks is a harder test, one offered less proves nothing.
         aim = 1.15 * a.rate
-        pace_ms = max(1, int(round(1000.0 * connections / aim)) - 3)
-        trial = wrk(s.port, "/api/health", 3, connections, pace_ms, tmp)
+
+        def pause_for(overhead):
+            return max(1, int(round(1000.0 * connections / aim - overhead)))
+
         overhead_ms = 3.0
+        pace_ms = pause_for(overhead_ms)
+        trial = wrk(s.port, "/api/health", 3, connections, pace_ms, tmp)
         if trial["rps"] > 0:
             overhead_ms = 1000.0 * connections / trial["rps"] - pace_ms
-            pace_ms = max(1, int(round(1000.0 * connections / aim - overhead_ms)))
+            pace_ms = pause_for(overhead_ms)
 
         # Unloaded and loaded campaigns alternate (other seeds, the same cost), so drift in
         # what else this machine runs falls on both.
@@ -164,7 +168,7 @@ def main():
                     # overhead measured so far (halfway: a full correction oscillated).
                     if r["rps"] > 0:
                         overhead_ms = 0.5 * (overhead_ms + 1000.0 * connections / r["rps"] - pace_ms)
-                        pace_ms = max(1, int(round(1000.0 * connections / aim - overhead_ms)))
+                        pace_ms = pause_for(overhead_ms)
                     # The service's own CPU per request (its HTTP threads and scheduler).
                     r["server_cpu_ms_per_request"] = 1000.0 * (cpu_s(s.proc.pid) - c0) / max(1, r["requests"])
                     rows.append(r)
