@@ -115,16 +115,22 @@ JobHandle LocalExecutor::submit(const Job& job) {
   argv.push_back(nullptr);
   const pid_t parent = ::getpid();
   const int nice_by = options_.nice;
+  sigset_t none;
+  sigemptyset(&none);
 
-  const pid_t pid = ::fork();
-  if (pid < 0) {
-    ::close(fds[0]);
-    ::close(fds[1]);
-    ::close(err_fd);
-    throw std::runtime_error("fork: " + std::string(std::strerror(errno)));
-  }
+  // vfork, not fork: the child borrows the parent's memory until execv instead of copying its
+  // page tables. A fork of the service (its HTTP threads, SQLite caches) took 1.2-9.5 ms under a
+  // campaign's load here, and stalled every other thread's page faults meanwhile and with
+  // copy-on-write faults after it, which showed in the API's p99. The parent thread waits only
+  // until the child execs. The child therefore touches no memory of the parent's: everything it
+  // needs is computed above, and it makes system calls only. Every signal is blocked across the
+  // call, so no handler of the service's can run in the borrowed memory; the child puts the
+  // handled signals back to default before it unblocks them (its handler table is its own).
+  sigset_t all, saved;
+  sigfillset(&all);
+  ::pthread_sigmask(SIG_SETMASK, &all, &saved);
+  const pid_t pid = ::vfork();
   if (pid == 0) {
-    // Child: async-signal-safe calls only (the parent may have threads).
     ::dup2(fds[1], STDOUT_FILENO);
     ::dup2(err_fd, STDERR_FILENO);
     // Nothing else of the parent's reaches the worker: not the service's listening socket and
@@ -132,15 +138,21 @@ JobHandle LocalExecutor::submit(const Job& job) {
     ::close_range(3, ~0U, 0);
     ::prctl(PR_SET_PDEATHSIG, SIGTERM);
     if (::getppid() != parent) ::_exit(127);  // the orchestrator died before prctl
-    sigset_t none;
-    sigemptyset(&none);
-    ::sigprocmask(SIG_SETMASK, &none, nullptr);
     ::signal(SIGPIPE, SIG_DFL);
     ::signal(SIGTERM, SIG_DFL);
     ::signal(SIGINT, SIG_DFL);
     if (nice_by > 0) (void)::nice(nice_by);  // a thin syscall wrapper; it cannot fail upward
+    ::sigprocmask(SIG_SETMASK, &none, nullptr);
     ::execv(argv[0], argv.data());
     ::_exit(127);
+  }
+  const int spawn_errno = errno;
+  ::pthread_sigmask(SIG_SETMASK, &saved, nullptr);
+  if (pid < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    ::close(err_fd);
+    throw std::runtime_error("vfork: " + std::string(std::strerror(spawn_errno)));
   }
   ::close(fds[1]);
   ::close(err_fd);

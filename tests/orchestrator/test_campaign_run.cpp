@@ -549,3 +549,62 @@ TEST(LocalExecutorNice, WorkersRunNicerThanTheOrchestrator) {
   bad.nice = 20;
   EXPECT_THROW(LocalExecutor{bad}, std::runtime_error);
 }
+
+// A hex mask line of /proc/PID/status ("SigBlk:", "SigIgn:"), or ~0 when it is missing.
+unsigned long long status_mask(const std::string& status, const std::string& field) {
+  const auto at = status.find(field);
+  if (at == std::string::npos) return ~0ULL;
+  return std::stoull(status.substr(at + field.size()), nullptr, 16);
+}
+
+TEST(LocalExecutorSpawn, WorkerStartsWithDefaultSignalsAndTheCallerKeepsItsMask) {
+  // The worker is started by vfork: it must not inherit what the submitting thread blocks or
+  // ignores (a worker deaf to SIGTERM could not be cancelled), and the submitting thread's own
+  // mask must be what it was, although it is changed across the vfork.
+  TempDir dir;
+  const auto plan = load_campaign(pull_off_campaign("spawn", {0.6}));
+  LocalExecutorOptions o{SS_BINARY, dir.path + "/work", 1, 1, 2.0};
+  LocalExecutor executor(o);
+  sigset_t blocked, before, after;
+  sigemptyset(&blocked);
+  sigaddset(&blocked, SIGTERM);
+  sigaddset(&blocked, SIGUSR1);
+  ASSERT_EQ(pthread_sigmask(SIG_BLOCK, &blocked, &before), 0);
+  struct sigaction ignore {}, old_int {};
+  ignore.sa_handler = SIG_IGN;
+  sigemptyset(&ignore.sa_mask);
+  ASSERT_EQ(sigaction(SIGINT, &ignore, &old_int), 0);
+
+  const JobHandle h = executor.submit({plan.runs[0].hash, plan.runs[0].scene.dump(), 1, 60});
+  ASSERT_EQ(pthread_sigmask(SIG_SETMASK, nullptr, &after), 0);
+  const bool term_still_blocked = sigismember(&after, SIGTERM) == 1;
+  const bool usr1_still_blocked = sigismember(&after, SIGUSR1) == 1;
+  const bool hup_not_added = sigismember(&after, SIGHUP) == sigismember(&before, SIGHUP);
+  sigaction(SIGINT, &old_int, nullptr);
+  pthread_sigmask(SIG_SETMASK, &before, nullptr);
+
+  std::string status;
+  for (int i = 0; i < 300; ++i) {
+    std::this_thread::sleep_for(10ms);
+    if (slurp("/proc/" + std::to_string(h.id) + "/cmdline").find("worker") == std::string::npos)
+      continue;  // not yet past execv
+    status = slurp("/proc/" + std::to_string(h.id) + "/status");
+    break;
+  }
+  // Cancellation works: SIGTERM reaches the worker, which reports the run cancelled.
+  executor.cancel(h);
+  std::vector<FinishedJob> done;
+  for (int i = 0; i < 500 && done.empty(); ++i) done = executor.poll(0.02);
+  ASSERT_FALSE(status.empty()) << "the worker was not seen running";
+  EXPECT_EQ(status_mask(status, "SigBlk:"), 0ULL) << status;
+  EXPECT_EQ(status_mask(status, "SigIgn:") & (1ULL << (SIGINT - 1)), 0ULL) << status;
+  EXPECT_TRUE(term_still_blocked);
+  EXPECT_TRUE(usr1_still_blocked);
+  EXPECT_TRUE(hup_not_added);
+  ASSERT_EQ(done.size(), 1u);
+  // Exited (its handler caught SIGTERM) or killed by SIGTERM itself, never by the SIGKILL
+  // that follows the 2 s grace when SIGTERM is blocked or ignored.
+  EXPECT_FALSE(done[0].end == FinishedJob::End::signalled && done[0].signal == SIGKILL)
+      << "the worker needed SIGKILL: it did not take SIGTERM";
+  EXPECT_TRUE(done[0].cancelled);
+}
