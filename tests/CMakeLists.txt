@@ -68,7 +68,8 @@ if(NOT SS_ENGINE_ONLY AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/reliability/run.sh)
   add_test(NAME reliability_security
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reliability/security.sh ${PROJECT_BINARY_DIR} --short)
   set_tests_properties(reliability_security PROPERTIES TIMEOUT 300)
-  # Fails on errors under load only; its latency and slowdown figures are printed, not asserted.
+  # --short: fails on errors under load only; its latency and slowdown figures are printed, not
+  # asserted (the full run, tests/reliability/load.sh BUILD, asserts them).
   add_test(NAME reliability_load
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reliability/load.sh ${PROJECT_BINARY_DIR} --short)
   set_tests_properties(reliability_load PROPERTIES TIMEOUT 600)

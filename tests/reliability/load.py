@@ -9,6 +9,7 @@
 2. Saturation: wrk with 32 connections and no pacing, per endpoint, while a campaign runs.
 
 Usage: load.py SPREADSENSE_BINARY [--rate 500] [--short] [--json OUT]
+Exit 1 on an error answer; also, except with --short, when a goal is missed.
 """
 import argparse
 import json
@@ -216,8 +217,12 @@ def main():
             json.dump({"paced": paced_rows, "saturation": sat_rows, "slowdown_pct": slowdown,
                        "loaded_s": loaded_times, "baseline_s": base_times}, f, indent=1)
     shutil.rmtree(tmp, ignore_errors=True)
-    # Errors fail the run; the latency and slowdown goals are reported (this machine is shared).
-    return 0 if ok else 1
+    # Errors fail every run. The goals fail the full run, the check that the goal is met; the
+    # short run (CI, on a machine shared with other jobs) reports them only.
+    goals_ok = p99_ok and rate_ok and slowdown <= 10
+    if not ok:
+        return 1
+    return 0 if goals_ok or a.short else 1
 
 
 if __name__ == "__main__":
