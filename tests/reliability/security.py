@@ -13,6 +13,7 @@ Usage: security.py SPREADSENSE_BINARY [--short]
 import json
 import os
 import shutil
+import select
 import socket
 import subprocess
 import sys
@@ -236,22 +237,31 @@ def limits(s, short):
     c = socket.create_connection(("127.0.0.1", s.port), timeout=30)
     c.sendall(b"GET /api/health HTTP/1.1\r\nHost: x\r\nX-Slow: ")
     t0 = time.time()
-    cut = None
-    while time.time() - t0 < 30:
+    cut, reply = None, b""
+    # Between bytes the client waits for the service's answer, so the time the answer came is
+    # measured to the millisecond, not to the next failed send (one or two pauses later).
+    while time.time() - t0 < 30 and cut is None:
         try:
             c.sendall(b"a")
-        except OSError:
+        except OSError:  # closed before the answer was seen: it is waiting to be read
             cut = time.time() - t0
+            try:
+                reply = c.recv(4096)
+            except OSError:
+                pass
             break
-        time.sleep(pause)
-    try:
-        reply = c.recv(4096)
-    except OSError:
-        reply = b""
+        readable, _, _ = select.select([c], [], [], pause)
+        if readable:
+            cut = time.time() - t0
+            try:
+                reply = c.recv(4096)
+            except OSError:
+                pass
     c.close()
-    check(cut is not None and cut < 13 and reply.startswith(b"HTTP/1.1 408"),
+    # 10 s, plus the watchdog's tick (0.25 s) and this machine's scheduling.
+    check(cut is not None and 9.5 < cut < 12 and reply.startswith(b"HTTP/1.1 408"),
           "a header trickled at 1 byte / %.1f s: %s, answer %r" % (
-              pause, "cut off after %.1f s" % cut if cut is not None else "still connected after 30 s",
+              pause, "cut off after %.2f s" % cut if cut is not None else "still connected after 30 s",
               reply.split(b"\r\n", 1)[0].decode("latin-1")))
 
 
