@@ -10,7 +10,7 @@
 namespace ss::testing {
 
 struct TempDir {
-  std::filesystem::path path;
+  std::string path;
   // The folder is /tmp/PREFIX-XXXXXX.
   explicit TempDir(const std::string& prefix) {
     std::string tmpl = "/tmp/" + prefix + "-XXXXXX";
@@ -23,7 +23,7 @@ struct TempDir {
   }
   TempDir(const TempDir&) = delete;
   TempDir& operator=(const TempDir&) = delete;
-  std::string file(const std::string& name) const { return (path / name).string(); }
+  std::string file(const std::string& name) const { return path + "/" + name; }
 };
 
 }  // namespace ss::testing

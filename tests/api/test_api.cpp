@@ -25,6 +25,7 @@
 
 #include "db/sqlite.hpp"
 #include "engine/input_error.hpp"
+#include "tests/temp_dir.hpp"
 
 using ss::json;
 using namespace std::chrono_literals;
@@ -32,13 +33,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct TempDir {
-  std::string path;
-  TempDir() {
-    char tmpl[] = "/tmp/ss-api-XXXXXX";
-    path = ::mkdtemp(tmpl);
-  }
-  ~TempDir() { fs::remove_all(path); }
+struct TempDir : ss::testing::TempDir {
+  TempDir() : ss::testing::TempDir("ss-api") {}
 };
 
 struct HttpResult {

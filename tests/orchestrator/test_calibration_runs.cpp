@@ -13,20 +13,15 @@
 
 #include "orchestrator/calibrate.hpp"
 #include "orchestrator/calibration_spec.hpp"
+#include "tests/temp_dir.hpp"
 
 using namespace ss;
 using namespace ss::calibration;
 
 namespace {
 
-struct TempDir {
-  std::string path;
-  TempDir() {
-    char tmpl[] = "/tmp/ss-calibration-XXXXXX";
-    path = ::mkdtemp(tmpl);
-  }
-  ~TempDir() { std::filesystem::remove_all(path); }
-  std::string file(const std::string& name) const { return path + "/" + name; }
+struct TempDir : ss::testing::TempDir {
+  TempDir() : ss::testing::TempDir("ss-calibration") {}
 };
 
 json linear_scene(std::vector<double> c, double noise = 0) {

@@ -24,6 +24,7 @@
 #include "orchestrator/report.hpp"
 #include "orchestrator/scheduler.hpp"
 #include "orchestrator/test_functions.hpp"
+#include "tests/temp_dir.hpp"
 
 using namespace ss;
 using namespace ss::campaign;
@@ -31,13 +32,8 @@ using namespace std::chrono_literals;
 
 namespace {
 
-struct TempDir {
-  std::string path;
-  TempDir() {
-    char tmpl[] = "/tmp/ss-campaign-XXXXXX";
-    path = ::mkdtemp(tmpl);
-  }
-  ~TempDir() { std::filesystem::remove_all(path); }
+struct TempDir : ss::testing::TempDir {
+  TempDir() : ss::testing::TempDir("ss-campaign") {}
 };
 
 std::int64_t create(db::Store& store, const CampaignPlan& plan) {

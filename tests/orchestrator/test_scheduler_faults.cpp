@@ -13,19 +13,15 @@
 #include "orchestrator/campaign_spec.hpp"
 #include "orchestrator/local_executor.hpp"
 #include "orchestrator/scheduler.hpp"
+#include "tests/temp_dir.hpp"
 
 using namespace ss;
 using namespace ss::campaign;
 
 namespace {
 
-struct TempDir {
-  std::string path;
-  TempDir() {
-    char tmpl[] = "/tmp/ss-sched-faults-XXXXXX";
-    path = ::mkdtemp(tmpl);
-  }
-  ~TempDir() { std::filesystem::remove_all(path); }
+struct TempDir : ss::testing::TempDir {
+  TempDir() : ss::testing::TempDir("ss-sched-faults") {}
 };
 
 // One slot. The first poll raises the stop flag (SIGTERM arriving mid-run); cancel() then
