@@ -90,7 +90,10 @@ def netns_token(binary, tmp):
         return "skipped"
     proc = None
     try:
-        inns = ["ip", "netns", "exec", ns]
+        # nsenter enters the namespace's network only. `ip netns exec` also makes a mount
+        # namespace and remounts / as a slave, which fails where / is no mount point (a
+        # debootstrap chroot: "mount --make-rslave /" failed).
+        inns = ["nsenter", "--net=/run/netns/" + ns]
         subprocess.run(inns + ["ip", "link", "set", "lo", "up"], check=True)
         subprocess.run(inns + ["ip", "addr", "add", addr + "/32", "dev", "lo"], check=True)
         db = os.path.join(tmp, "netns.db")

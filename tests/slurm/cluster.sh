@@ -40,9 +40,11 @@ for _ in range(200):
         pass
 PY
 )}"
+  # Addresses are given, not looked up: a bare Debian (debootstrap minbase) has no /etc/hosts,
+  # and there slurmd could not resolve "localhost" and never registered.
   cat > "$t/slurm.conf" <<CONF
 ClusterName=spreadsense-test
-SlurmctldHost=localhost
+SlurmctldHost=localhost(127.0.0.1)
 SlurmctldPort=$port
 SlurmdPort=$((port + 1))
 SlurmUser=root
@@ -71,7 +73,7 @@ KillWait=5
 InactiveLimit=0
 SlurmctldTimeout=30
 SlurmdTimeout=30
-NodeName=localhost CPUs=$cpus RealMemory=1000 State=UNKNOWN
+NodeName=localhost NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=1000 State=UNKNOWN
 PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP
 CONF
   export SLURM_CONF="$t/slurm.conf"
@@ -79,7 +81,7 @@ CONF
   slurmd -c >"$t/log/slurmd.out" 2>&1
   local i
   for i in $(seq 1 60); do
-    if sinfo --noheader --nodes=localhost --format=%t 2>/dev/null | grep -qx "idle"; then
+    if timeout 5 sinfo --noheader --nodes=localhost --format=%t 2>/dev/null | grep -qx "idle"; then
       echo "slurm test: node localhost idle after ${i}x0.5 s ($cpus CPUs, ports $port-$((port + 1)))"
       return 0
     fi
@@ -93,7 +95,7 @@ CONF
 
 slurm_cluster_stop() {
   local t="$SLURM_TEST_DIR" f pid
-  [ -n "${SLURM_CONF:-}" ] && scancel --quiet --user=root 2>/dev/null || true
+  [ -n "${SLURM_CONF:-}" ] && timeout 10 scancel --quiet --user=root 2>/dev/null || true
   for f in "$t/slurmd.pid" "$t/slurmctld.pid" "$t/munge/munged.pid"; do
     [ -f "$f" ] || continue
     pid=$(cat "$f")
