@@ -204,12 +204,28 @@ start_serve() {
   fail "serve did not start: $(cat "$work/serve.err")"
 }
 start_serve
-code=$(curl -s -o "$work/post.json" -w '%{http_code}' -X POST "$url/api/campaigns" \
-       -H 'Content-Type: application/json' --data-binary @"$work/fn.json")
+# HTTP by python3's urllib (a dependency already; curl is not installed by scripts/setup.sh).
+# post URL BODY_FILE OUT_FILE: prints the status code, writes the answer's body to OUT_FILE.
+post() {
+  python3 - "$1" "$2" "$3" <<'PY'
+import sys, urllib.error, urllib.request
+url, body, out = sys.argv[1:]
+req = urllib.request.Request(url, data=open(body, "rb").read(), method="POST",
+                             headers={"Content-Type": "application/json"})
+try:
+    r = urllib.request.urlopen(req, timeout=30)
+except urllib.error.HTTPError as e:
+    r = e
+open(out, "wb").write(r.read())
+print(r.status if hasattr(r, "status") else r.code)
+PY
+}
+code=$(post "$url/api/campaigns" "$work/fn.json" "$work/post.json")
 [ "$code" = 201 ] || fail "POST /api/campaigns: $code $(cat "$work/post.json")"
 id=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["id"])' "$work/post.json")
 campaign_field() {
-  curl -s "$url/api/campaigns/$id" | python3 -c "import json,sys; print(json.load(sys.stdin)['$1'])"
+  python3 -c "import json,sys,urllib.request; print(json.load(urllib.request.urlopen(sys.argv[1], timeout=30))[sys.argv[2]])" \
+    "$url/api/campaigns/$id" "$1"
 }
 for _ in $(seq 1 240); do
   [ "$(campaign_field done)" -ge 2 ] && break
