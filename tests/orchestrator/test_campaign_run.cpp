@@ -483,6 +483,25 @@ TEST(CampaignStore, WorkerPidRunTimesAndRunCancel) {
   EXPECT_TRUE(store.campaign_progress(id).finished());
 }
 
+// Waits up to 3 s for a submitted worker to be past execv (its command line is the worker's);
+// false if it never was.
+bool wait_until_exec(const JobHandle& h) {
+  for (int i = 0; i < 300; ++i) {
+    std::this_thread::sleep_for(10ms);
+    if (slurp("/proc/" + std::to_string(h.id) + "/cmdline").find("worker") != std::string::npos)
+      return true;
+  }
+  return false;
+}
+
+// Cancels a worker and waits up to 10 s for the executor to report it finished.
+std::vector<FinishedJob> cancel_and_wait(LocalExecutor& executor, const JobHandle& h) {
+  executor.cancel(h);
+  std::vector<FinishedJob> done;
+  for (int i = 0; i < 500 && done.empty(); ++i) done = executor.poll(0.02);
+  return done;
+}
+
 TEST(LocalExecutorFds, WorkersInheritOnlyTheirStandardStreams) {
   // A descriptor the parent leaves inheritable (as a listening socket or the store might be)
   // must not reach the worker: only stdin, stdout (the progress pipe) and stderr are open there.
@@ -495,19 +514,12 @@ TEST(LocalExecutorFds, WorkersInheritOnlyTheirStandardStreams) {
   const std::string fd_dir = "/proc/" + std::to_string(h.id) + "/fd";
   // Once the worker has exec'd (its command line is spreadsense's), list its descriptors.
   std::set<int> fds;
-  for (int i = 0; i < 300; ++i) {
-    std::this_thread::sleep_for(10ms);
-    if (slurp("/proc/" + std::to_string(h.id) + "/cmdline").find("worker") == std::string::npos)
-      continue;
-    fds.clear();
+  if (wait_until_exec(h)) {
     std::error_code ec;
     for (const auto& e : std::filesystem::directory_iterator(fd_dir, ec))
       fds.insert(std::stoi(e.path().filename().string()));
-    break;
   }
-  executor.cancel(h);
-  for (int i = 0; i < 500 && executor.poll(0.02).empty(); ++i) {
-  }
+  cancel_and_wait(executor, h);
   ::close(leaky);
   ASSERT_FALSE(fds.empty()) << "the worker was not seen running";
   EXPECT_EQ(fds.count(leaky), 0u) << "the worker inherited the parent's descriptor " << leaky;
@@ -524,19 +536,14 @@ TEST(LocalExecutorNice, WorkersRunNicerThanTheOrchestrator) {
     const JobHandle h = executor.submit({plan.runs[0].hash, plan.runs[0].scene.dump(), 1, 60});
     // /proc/PID/stat: field 19 is the nice value (after the command in parentheses).
     long nice = -100;
-    for (int i = 0; i < 300 && nice == -100; ++i) {
-      std::this_thread::sleep_for(10ms);
-      if (slurp("/proc/" + std::to_string(h.id) + "/cmdline").find("worker") == std::string::npos)
-        continue;
+    if (wait_until_exec(h)) {
       const std::string stat = slurp("/proc/" + std::to_string(h.id) + "/stat");
       std::istringstream rest(stat.substr(stat.rfind(')') + 2));
       std::string field;
       for (int f = 3; f <= 19 && rest >> field; ++f)
         if (f == 19) nice = std::stol(field);
     }
-    executor.cancel(h);
-    for (int i = 0; i < 500 && executor.poll(0.02).empty(); ++i) {
-    }
+    cancel_and_wait(executor, h);
     const int own = ::getpriority(PRIO_PROCESS, 0);  // this test's own nice value
     ASSERT_NE(nice, -100) << "the worker was not seen running";
     EXPECT_EQ(nice, std::min(19, own + by)) << "nice " << by;
@@ -579,18 +586,10 @@ TEST(LocalExecutorSpawn, WorkerStartsWithDefaultSignalsAndTheCallerKeepsItsMask)
   sigaction(SIGINT, &old_int, nullptr);
   pthread_sigmask(SIG_SETMASK, &before, nullptr);
 
-  std::string status;
-  for (int i = 0; i < 300; ++i) {
-    std::this_thread::sleep_for(10ms);
-    if (slurp("/proc/" + std::to_string(h.id) + "/cmdline").find("worker") == std::string::npos)
-      continue;  // not yet past execv
-    status = slurp("/proc/" + std::to_string(h.id) + "/status");
-    break;
-  }
+  const std::string status =
+      wait_until_exec(h) ? slurp("/proc/" + std::to_string(h.id) + "/status") : std::string();
   // Cancellation works: SIGTERM reaches the worker, which reports the run cancelled.
-  executor.cancel(h);
-  std::vector<FinishedJob> done;
-  for (int i = 0; i < 500 && done.empty(); ++i) done = executor.poll(0.02);
+  const std::vector<FinishedJob> done = cancel_and_wait(executor, h);
   ASSERT_FALSE(status.empty()) << "the worker was not seen running";
   EXPECT_EQ(status_mask(status, "SigBlk:"), 0ULL) << status;
   EXPECT_EQ(status_mask(status, "SigIgn:") & (1ULL << (SIGINT - 1)), 0ULL) << status;

@@ -248,18 +248,14 @@ def limits(s, short):
             c.sendall(b"a")
         except OSError:  # closed before the answer was seen: it is waiting to be read
             cut = time.time() - t0
-            try:
-                reply = c.recv(4096)
-            except OSError:
-                pass
             break
-        readable, _, _ = select.select([c], [], [], pause)
-        if readable:
+        if select.select([c], [], [], pause)[0]:
             cut = time.time() - t0
-            try:
-                reply = c.recv(4096)
-            except OSError:
-                pass
+    if cut is not None:
+        try:
+            reply = c.recv(4096)
+        except OSError:
+            pass
     c.close()
     # 10 s, plus the watchdog's tick (0.25 s) and this machine's scheduling.
     check(cut is not None and 9.5 < cut < 12 and reply.startswith(b"HTTP/1.1 408"),
