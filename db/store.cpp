@@ -1,8 +1,10 @@
 #include "db/store.hpp"
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <nlohmann/json.hpp>
+#include <thread>
 #include <utility>
 
 #include "db/schema.hpp"
@@ -160,6 +162,33 @@ CampaignStatus parse_campaign_status(std::string_view text) {
 
 // ---------------------------------------------------------------- opening
 
+namespace {
+
+// PRAGMA journal_mode = WAL on a file still in rollback mode (a new database) reads page 1 and
+// then upgrades to an exclusive lock. SQLite does not call the busy handler for an upgrade from
+// a read lock (waiting there could deadlock), so while another connection holds a write lock
+// on the file, above all a second process switching the same new file at the same moment,
+// the pragma fails at once with SQLITE_BUSY whatever the busy timeout. It is retried here,
+// with growing pauses, until the timeout; the retry finds the file in WAL mode or the lock
+// gone. Returns the mode SQLite reports.
+std::string switch_to_wal(Connection& conn, int timeout_ms) {
+  using namespace std::chrono;
+  const auto deadline = steady_clock::now() + milliseconds(timeout_ms);
+  auto pause = microseconds(200);
+  for (;;) {
+    try {
+      auto s = conn.prepare("PRAGMA journal_mode = WAL");
+      return s.step() ? s.text_at(0) : std::string();
+    } catch (const DbError& e) {
+      if (!e.is_busy() || steady_clock::now() + pause > deadline) throw;
+    }
+    std::this_thread::sleep_for(pause);
+    pause = std::min(pause * 2, duration_cast<microseconds>(milliseconds(50)));
+  }
+}
+
+}  // namespace
+
 Store::Store(const std::string& path, StoreOptions options)
     : busy_timeout_ms_(options.busy_timeout_ms), conn_(path) {
   try {
@@ -172,8 +201,7 @@ Store::Store(const std::string& path, StoreOptions options)
     {
       // WAL lets readers (the API) run while one writer commits, and survives a kill at any
       // point. The mode is stored in the file, so this is a no-op after the first open.
-      auto s = conn_.prepare("PRAGMA journal_mode = WAL");
-      const std::string mode = s.step() ? s.text_at(0) : std::string();
+      const std::string mode = switch_to_wal(conn_, options.busy_timeout_ms);
       if (mode != "wal") {
         throw DbError("cannot use WAL journal mode (got '" + mode +
                       "'); is the file on a network file system?");

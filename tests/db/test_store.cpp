@@ -123,6 +123,50 @@ TEST_F(StoreTest, ReopeningKeepsDataAndAppliesNoMigration) {
   EXPECT_EQ(again.campaign_progress(id).total, 2);
 }
 
+// A new file is in rollback mode until the first Store switches it to WAL, and the switch
+// needs an exclusive lock. While another connection holds a write lock on the file (as a second
+// process opening the same new file does, for a moment), SQLite refuses the switch at once,
+// without its busy handler; the Store waits the lock out within its busy timeout, and past the
+// timeout fails with a busy error.
+TEST_F(StoreTest, OpeningANewFileWaitsOutAnotherConnectionsWriteLock) {
+  using namespace std::chrono;
+  {
+    Connection holder(path_);
+    holder.exec("BEGIN IMMEDIATE");
+    std::thread release([&] {
+      std::this_thread::sleep_for(300ms);
+      holder.exec("COMMIT");
+    });
+    const auto t0 = steady_clock::now();
+    try {
+      Store store(path_);
+      EXPECT_GE(steady_clock::now() - t0, 250ms) << "the Store did not wait for the lock";
+      EXPECT_EQ(read_user_version(holder), Store::schema_version());
+    } catch (const DbError& e) {
+      ADD_FAILURE() << e.what();
+    }
+    release.join();
+    auto mode = holder.prepare("PRAGMA journal_mode");
+    ASSERT_TRUE(mode.step());
+    EXPECT_EQ(mode.text_at(0), "wal");
+  }
+  const std::string other = dir_.file("held.db");
+  Connection holder(other);
+  holder.exec("BEGIN IMMEDIATE");
+  StoreOptions options;
+  options.busy_timeout_ms = 300;
+  const auto t0 = steady_clock::now();
+  try {
+    Store store(other, options);
+    ADD_FAILURE() << "opened a file whose lock was never released";
+  } catch (const DbError& e) {
+    EXPECT_TRUE(e.is_busy()) << e.what();
+    EXPECT_NE(std::string(e.what()).find("database is locked"), std::string::npos) << e.what();
+    EXPECT_GE(steady_clock::now() - t0, 200ms) << "gave up before the busy timeout";
+  }
+  holder.exec("ROLLBACK");
+}
+
 TEST(Migrate, FailedStepRollsBackToThePreviousVersion) {
   ss::testing::TempDir dir{"ss-db-test"};
   const std::string path = dir.file("m.db");

@@ -384,7 +384,9 @@ TEST(CampaignCli, KilledOrchestratorResumesWithEveryRunComputedOnce) {
     }
     ASSERT_EQ(::kill(first, SIGKILL), 0);
     ::waitpid(first, nullptr, 0);
-    ASSERT_TRUE(store);
+    ASSERT_TRUE(store) << "no database after 15 s: " << slurp(dir.path + "/first.err");
+    ASSERT_FALSE(store->list_campaigns().empty())
+        << "no campaign after 15 s: " << slurp(dir.path + "/first.err");
     const auto p = store->campaign_progress(1);
     ASSERT_LT(p.done, p.total) << "the campaign ended before the kill; kill earlier";
     for (const auto& link : store->campaign_runs(1))
