@@ -183,7 +183,7 @@ std::string switch_to_wal(Connection& conn, int timeout_ms) {
       if (!e.is_busy() || steady_clock::now() + pause > deadline) throw;
     }
     std::this_thread::sleep_for(pause);
-    pause = std::min(pause * 2, duration_cast<microseconds>(milliseconds(50)));
+    pause = std::min<microseconds>(pause * 2, milliseconds(50));
   }
 }
 
