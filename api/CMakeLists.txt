@@ -7,8 +7,10 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(Threads REQUIRED)
 
-add_library(ss_api STATIC
-  api.cpp calibration_runner.cpp campaign_runner.cpp cli_serve.cpp openapi.cpp server.cpp static_files.cpp)
+# Every source but the entry point, globbed (every subfolder) so new files need no CMake edits.
+file(GLOB_RECURSE SS_API_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(REMOVE_ITEM SS_API_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+add_library(ss_api STATIC ${SS_API_SOURCES})
 target_include_directories(ss_api PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ss_api PUBLIC ss_orchestrator ss_db ss_engine
                       PRIVATE PkgConfig::HTTPLIB Threads::Threads)

@@ -1,8 +1,5 @@
-# The DEM library. Sources are globbed per folder so new modules need no CMake edits.
-file(GLOB SS_ENGINE_SOURCES CONFIGURE_DEPENDS
-  ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/analysis/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/scenes/*.cpp)
+# The DEM library. Sources are globbed (every subfolder) so new modules need no CMake edits.
+file(GLOB_RECURSE SS_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(ss_engine STATIC ${SS_ENGINE_SOURCES})
 target_include_directories(ss_engine PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ss_engine PUBLIC OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)

@@ -1,6 +1,6 @@
 include(GoogleTest)
 # One test binary per module folder; files are globbed so suites need no CMake edits.
-file(GLOB SS_ENGINE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/engine/*.cpp)
+file(GLOB_RECURSE SS_ENGINE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/engine/*.cpp)
 add_executable(engine_tests ${SS_ENGINE_TESTS})
 target_link_libraries(engine_tests PRIVATE ss_engine GTest::gtest_main)
 target_compile_definitions(engine_tests PRIVATE SS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -8,7 +8,7 @@ gtest_discover_tests(engine_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
 if(NOT SS_ENGINE_ONLY)
   foreach(suite orchestrator db api)
-    file(GLOB SS_SUITE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/*.cpp)
+    file(GLOB_RECURSE SS_SUITE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/*.cpp)
     if(SS_SUITE_TESTS)
       add_executable(${suite}_tests ${SS_SUITE_TESTS})
       target_link_libraries(${suite}_tests PRIVATE ss_orchestrator ss_db ss_engine GTest::gtest_main)
