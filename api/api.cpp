@@ -1,15 +1,16 @@
+// The API's router and handlers (to be split by concept, with the routes as one table).
 #include "api/api.hpp"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <set>
 #include <sstream>
 #include <tuple>
 
+#include "api/auth.hpp"
 #include "api/openapi.hpp"
+#include "api/request_checks.hpp"
 #include "api/static_files.hpp"
 #include "engine/scene.hpp"
 #include "orchestrator/calibrate.hpp"
@@ -23,7 +24,6 @@ namespace ss::api {
 
 namespace {
 
-constexpr int kMaxJsonDepth = 64;
 constexpr std::size_t kMaxSeriesKeys = 16;
 
 double unix_now() {
@@ -31,27 +31,14 @@ double unix_now() {
   return duration<double>(system_clock::now().time_since_epoch()).count();
 }
 
-// Never throws on odd bytes: a message may quote what the client sent.
-std::string to_text(const json& j, int indent = -1) {
-  return j.dump(indent, ' ', false, json::error_handler_t::replace);
-}
-
 Response json_response(int status, const json& j) {
   Response r;
   r.status = status;
-  r.body = to_text(j);
+  r.body = json_text(j);
   return r;
 }
 
 json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
-// nlohmann's messages start with "[json.exception.parse_error.101] "; the rest is the useful part.
-std::string parse_error_text(const std::string& what) {
-  const auto close = what.find("] ");
-  return close != std::string::npos && what.rfind("[json.exception", 0) == 0
-             ? what.substr(close + 2)
-             : what;
-}
 
 std::vector<std::string> split(const std::string& s, char sep) {
   std::vector<std::string> out;
@@ -65,80 +52,6 @@ std::vector<std::string> split(const std::string& s, char sep) {
 bool is_lower_hex(const std::string& s) {
   return std::all_of(s.begin(), s.end(),
                      [](char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'); });
-}
-
-std::string quote_for_message(const std::string& s) {
-  return "'" + (s.size() > 80 ? s.substr(0, 80) + "..." : s) + "'";
-}
-
-// "application/json", "application/json; charset=utf-8": anything else is refused with 415.
-bool is_json_content_type(const std::string& header, std::string& why) {
-  std::string t;
-  for (char c : header) t += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  const auto semi = t.find(';');
-  std::string media = t.substr(0, semi);
-  media.erase(std::remove(media.begin(), media.end(), ' '), media.end());
-  if (media != "application/json") {
-    why = header.empty()
-              ? "a JSON body needs Content-Type: application/json"
-              : "Content-Type must be application/json, got " + quote_for_message(header);
-    return false;
-  }
-  if (semi != std::string::npos) {
-    std::string params = t.substr(semi + 1);
-    params.erase(std::remove(params.begin(), params.end(), ' '), params.end());
-    if (!params.empty() && params != "charset=utf-8") {
-      why = "only charset=utf-8 is accepted, got " + quote_for_message(header);
-      return false;
-    }
-  }
-  return true;
-}
-
-// Thrown by the handlers for a refusal; handle() turns it into the JSON error.
-struct HttpError {
-  int status;
-  std::string code, message, field;
-};
-
-[[noreturn]] void fail(int status, std::string code, std::string message, std::string field = "") {
-  throw HttpError{status, std::move(code), std::move(message), std::move(field)};
-}
-
-void no_query(const Request& req, const std::set<std::string>& allowed = {}) {
-  for (const auto& [k, v] : req.query) {
-    if (!allowed.count(k))
-      fail(400, "unknown_parameter",
-           "unknown query parameter " + quote_for_message(k) +
-               (allowed.empty() ? "; this endpoint takes none" : ""),
-           k);
-  }
-}
-
-std::int64_t parse_campaign_id(const std::string& text, const std::string& what = "campaign") {
-  const bool digits =
-      !text.empty() && text.size() <= 18 &&
-      std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
-  if (!digits || text[0] == '0')
-    fail(400, "invalid_id", what + " id must be a positive integer, got " + quote_for_message(text),
-         "id");
-  return std::stoll(text);
-}
-
-json parse_json_body(const Request& req) {
-  std::string why;
-  if (!is_json_content_type(req.header("content-type"), why))
-    fail(415, "unsupported_media_type", why);
-  if (req.body.find_first_not_of(" \t\r\n") == std::string::npos)
-    fail(400, "empty_body", "the request body is empty; send a JSON object");
-  if (json_nesting_depth(req.body) > kMaxJsonDepth)
-    fail(400, "too_deep",
-         "the JSON nests deeper than " + std::to_string(kMaxJsonDepth) + " levels");
-  try {
-    return json::parse(req.body);
-  } catch (const json::exception& e) {  // parse_error, and out_of_range for 1e400
-    fail(400, "malformed_json", "the body is not valid JSON: " + parse_error_text(e.what()));
-  }
 }
 
 // Factor names (PARAM@CONTACT or PARAM) and design type straight from the stored spec, without
@@ -192,24 +105,12 @@ std::string csv_value(const json& v) {
   if (v.is_number()) return csv_number(v.get<double>());
   if (v.is_string()) return csv_field(v.get<std::string>());
   if (v.is_null()) return "";
-  return csv_field(to_text(v));
+  return csv_field(json_text(v));
 }
 
 using PointKey = std::tuple<std::int64_t, std::string, std::int64_t>;
 
 }  // namespace
-
-std::string Request::header(const std::string& lower_name) const {
-  const auto it = headers.find(lower_name);
-  return it == headers.end() ? std::string() : it->second;
-}
-
-Response error_response(int status, const std::string& code, const std::string& message,
-                        const std::string& field) {
-  json err = {{"code", code}, {"message", message}};
-  err["field"] = field.empty() ? json(nullptr) : json(field);
-  return json_response(status, {{"error", err}});
-}
 
 std::string csv_field(const std::string& text) {
   if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
@@ -219,41 +120,6 @@ std::string csv_field(const std::string& text) {
     out += c;
   }
   return out + "\"";
-}
-
-bool constant_time_equal(const std::string& a, const std::string& b) {
-  // Compare SHA-256 digests: equal length, and the time does not depend on the first mismatch
-  // or reveal the token's length.
-  const std::string da = campaign::sha256_hex(a), db_ = campaign::sha256_hex(b);
-  unsigned diff = 0;
-  for (std::size_t i = 0; i < da.size(); ++i)
-    diff |= static_cast<unsigned char>(da[i]) ^ static_cast<unsigned char>(db_[i]);
-  return diff == 0;
-}
-
-int json_nesting_depth(const std::string& text) {
-  int depth = 0, deepest = 0;
-  bool in_string = false, escaped = false;
-  for (char c : text) {
-    if (in_string) {
-      if (escaped) {
-        escaped = false;
-      } else if (c == '\\') {
-        escaped = true;
-      } else if (c == '"') {
-        in_string = false;
-      }
-      continue;
-    }
-    if (c == '"') {
-      in_string = true;
-    } else if (c == '[' || c == '{') {
-      deepest = std::max(deepest, ++depth);
-    } else if (c == ']' || c == '}') {
-      --depth;
-    }
-  }
-  return deepest;
 }
 
 Api::Api(ApiOptions options, db::Store& store, RunnerControl runner)
@@ -280,69 +146,17 @@ std::vector<std::pair<std::string, std::string>> Api::routes() {
           {"POST", "/api/calibrations/{id}/cancel"}};
 }
 
-bool Api::authorized(const Request& req, Response& refusal) const {
-  if (options_.token.empty()) return true;
-  if (req.method == "GET" || req.method == "HEAD" || req.method == "OPTIONS") return true;
-  const std::string auth = req.header("authorization");
-  const std::string prefix = "Bearer ";
-  if (auth.empty() || auth.compare(0, prefix.size(), prefix) != 0) {
-    refusal = error_response(401, "unauthorized",
-                             auth.empty() ? "this server needs Authorization: Bearer <token> on "
-                                            "every POST"
-                                          : "the Authorization header must be 'Bearer <token>'");
-  } else if (!constant_time_equal(auth.substr(prefix.size()), options_.token)) {
-    refusal = error_response(401, "unauthorized", "wrong token");
-  } else {
-    return true;
-  }
-  refusal.headers.emplace_back("WWW-Authenticate", "Bearer realm=\"spreadsense\"");
-  return false;
-}
-
 Response Api::handle(const Request& req) {
   try {
-    Response refusal;
-    if (!authorized(req, refusal)) return refusal;
-    const bool cacheable = req.method == "GET" && req.query.empty() &&
-                           req.path.rfind("/api/campaigns", 0) == 0;
+    if (auto refusal = token_refusal(options_.token, req)) return std::move(*refusal);
+    const bool cacheable =
+        req.method == "GET" && req.query.empty() && req.path.rfind("/api/campaigns", 0) == 0;
     if (!cacheable) return dispatch(req);
     // The stamp is read before the answer is computed: data written meanwhile changes the
     // stamp, so the next read recomputes (never the other way round).
-    const DataKey key{store_.change_stamp(),
-                      runner_.active_campaign ? runner_.active_campaign() : 0};
-    {
-      std::unique_lock lock(cache_mutex_);
-      for (;;) {
-        const auto it = cache_.find(req.path);
-        if (it != cache_.end() && it->second.key == key) return it->second.response;
-        const auto f = in_flight_.find(req.path);
-        if (f == in_flight_.end() || !(f->second == key)) break;  // none, or other data: compute
-        cache_cv_.wait(lock);  // the same data are being answered: wait for that answer
-      }
-      in_flight_[req.path] = key;
-    }
-    Response r;
-    try {
-      r = dispatch(req);
-    } catch (...) {
-      std::lock_guard lock(cache_mutex_);
-      in_flight_.erase(req.path);
-      cache_cv_.notify_all();
-      throw;
-    }
-    {
-      std::lock_guard lock(cache_mutex_);
-      const auto f = in_flight_.find(req.path);
-      if (f != in_flight_.end() && f->second == key) in_flight_.erase(f);
-      if (r.status == 200) {
-        if (cache_.size() >= 1024) cache_.clear();
-        cache_[req.path] = Cached{key, r};
-      } else {
-        cache_.erase(req.path);
-      }
-    }
-    cache_cv_.notify_all();
-    return r;
+    const AnswerCache::DataKey key{store_.change_stamp(),
+                                   runner_.active_campaign ? runner_.active_campaign() : 0};
+    return cache_.answer(req.path, key, [&] { return dispatch(req); });
   } catch (const HttpError& e) {
     return error_response(e.status, e.code, e.message, e.field);
   } catch (const InputError& e) {
@@ -353,7 +167,8 @@ Response Api::handle(const Request& req) {
     if (e.is_full())
       return error_response(507, "store_full",
                             std::string("the disk under the store is full, nothing was changed; "
-                                        "retry once space is freed: ") + e.what());
+                                        "retry once space is freed: ") +
+                                e.what());
     return error_response(500, "store_error", e.what());
   } catch (const std::exception& e) {
     return error_response(500, "internal_error", e.what());
@@ -363,7 +178,7 @@ Response Api::handle(const Request& req) {
 Response Api::dispatch(const Request& req) {
   const std::string& m = req.method;
   if (req.path.rfind("/api/", 0) != 0 && req.path != "/api") {
-    if (m == "GET" || m == "HEAD") return static_file(req);
+    if (m == "GET" || m == "HEAD") return serve_static(options_.static_dir, req);
     Response r = error_response(405, "method_not_allowed",
                                 m + " is not allowed on static files; use GET", "");
     r.headers.emplace_back("Allow", "GET, HEAD");
@@ -421,35 +236,35 @@ Response Api::dispatch(const Request& req) {
   }
 
   if (templ == "/api/health") {
-    no_query(req);
+    check_query(req, {});
     return health();
   }
   if (templ == "/api/openapi.json") {
-    no_query(req);
+    check_query(req, {});
     return json_response(200, openapi_document(options_.version));
   }
   if (templ == "/api/presets") {
-    no_query(req);
+    check_query(req, {});
     return presets();
   }
   if (templ == "/api/campaigns") return m == "POST" ? create_campaign(req) : list_campaigns(req);
   if (templ == "/api/runs/{hash}") {
-    no_query(req);
+    check_query(req, {});
     return get_run(id_text);
   }
   if (templ == "/api/calibrations")
     return m == "POST" ? create_calibration(req) : list_calibrations(req);
   if (templ == "/api/calibrations/{id}/cancel")
-    return cancel_calibration(req, parse_campaign_id(id_text, "calibration"));
+    return cancel_calibration(req, parse_positive_id(id_text, "calibration"));
   if (templ == "/api/calibrations/{id}") {
-    const auto cid = parse_campaign_id(id_text, "calibration");
-    no_query(req);
+    const auto cid = parse_positive_id(id_text, "calibration");
+    check_query(req, {});
     return get_calibration(cid);
   }
-  const std::int64_t id = parse_campaign_id(id_text);
+  const std::int64_t id = parse_positive_id(id_text, "campaign");
   if (templ == "/api/campaigns/{id}/cancel") return cancel_campaign(req, id);
   if (templ == "/api/campaigns/{id}/runs") {
-    no_query(req, {"series"});
+    check_query(req, {"series"});
     // Runs endpoint with series: handled below (needs the query).
     const auto c = store_.get_campaign(id);
     if (!c) fail(404, "not_found", "no campaign with id " + std::to_string(id), "id");
@@ -490,10 +305,10 @@ Response Api::dispatch(const Request& req) {
       }
       run["series"] = cache[hash];
     }
-    r.body = to_text(body);
+    r.body = json_text(body);
     return r;
   }
-  no_query(req);
+  check_query(req, {});
   if (templ == "/api/campaigns/{id}") return get_campaign(id);
   if (templ == "/api/campaigns/{id}/sensitivity") return campaign_sensitivity(id);
   return campaign_csv(id);
@@ -518,7 +333,7 @@ json Api::campaign_json(const db::Campaign& c) {
 }
 
 Response Api::list_campaigns(const Request& req) {
-  no_query(req);
+  check_query(req, {});
   json out = json::array();
   for (const auto& c : store_.list_campaigns()) out.push_back(campaign_json(c));
   return json_response(200, out);
@@ -546,7 +361,7 @@ Response Api::get_campaign(std::int64_t id) {
 Response Api::create_campaign(const Request& req) {
   // The body first: httplib files a form-encoded body's fields among the query parameters.
   const json body = parse_json_body(req);
-  no_query(req);
+  check_query(req, {});
   if (!body.is_object())
     fail(422, "invalid_campaign", "the body must be a JSON object (a campaign file)");
   campaign::CampaignPlan plan;
@@ -580,12 +395,8 @@ Response Api::create_campaign(const Request& req) {
 }
 
 Response Api::cancel_campaign(const Request& req, std::int64_t id) {
-  no_query(req);
-  if (req.body.find_first_not_of(" \t\r\n") != std::string::npos) {
-    const json body = parse_json_body(req);
-    if (!body.is_object() || !body.empty())
-      fail(422, "invalid_body", "cancel takes no body, or an empty JSON object {}");
-  }
+  check_query(req, {});
+  require_no_body(req);
   const auto c = store_.get_campaign(id);
   if (!c) fail(404, "not_found", "no campaign with id " + std::to_string(id), "id");
   if (c->status == db::CampaignStatus::done || c->status == db::CampaignStatus::failed ||
@@ -730,12 +541,14 @@ json preset_use(const std::string& name) {
             {"note", "plumbing and CI only: E 2e6 Pa breaks the 1 % overlap criterion"}};
   if (name == "spreading-quick")
     return {{"sensitivity_default", false},
-            {"note", "quick looks: its OAT conclusions disagreed with spreading-standard's in the "
-                     "fidelity study (only the plate friction's lead on the bed held)"}};
+            {"note",
+             "quick looks: its OAT conclusions disagreed with spreading-standard's in the "
+             "fidelity study (only the plate friction's lead on the bed held)"}};
   if (name == "spreading-standard")
     return {{"sensitivity_default", true},
-            {"note", "the default for sensitivity campaigns: the fidelity study's finest level "
-                     "(about 2.6 CPU-min a run)"}};
+            {"note",
+             "the default for sensitivity campaigns: the fidelity study's finest level "
+             "(about 2.6 CPU-min a run)"}};
   if (name == "spreading-paper")
     return {{"sensitivity_default", false},
             {"note", "the reference scene (about 3e13 particle-steps: weeks of CPU)"}};
@@ -822,7 +635,7 @@ json Api::calibration_summary(std::int64_t id, bool detail) {
 }
 
 Response Api::list_calibrations(const Request& req) {
-  no_query(req);
+  check_query(req, {});
   json out = calibration::list_calibrations_json(store_);
   const std::int64_t active = runner_.active_calibration ? runner_.active_calibration() : 0;
   for (auto& c : out) c["active"] = active != 0 && c["id"].get<std::int64_t>() == active;
@@ -837,7 +650,7 @@ Response Api::get_calibration(std::int64_t id) {
 
 Response Api::create_calibration(const Request& req) {
   const json body = parse_json_body(req);
-  no_query(req);
+  check_query(req, {});
   if (!body.is_object())
     fail(422, "invalid_calibration", "the body must be a JSON object (a calibration file)");
   calibration::CalibrationSpec spec;
@@ -870,12 +683,8 @@ Response Api::create_calibration(const Request& req) {
 }
 
 Response Api::cancel_calibration(const Request& req, std::int64_t id) {
-  no_query(req);
-  if (req.body.find_first_not_of(" \t\r\n") != std::string::npos) {
-    const json body = parse_json_body(req);
-    if (!body.is_object() || !body.empty())
-      fail(422, "invalid_body", "cancel takes no body, or an empty JSON object {}");
-  }
+  check_query(req, {});
+  require_no_body(req);
   const auto c = store_.get_calibration(id);
   if (!c) fail(404, "not_found", "no calibration with id " + std::to_string(id), "id");
   if (!calibration::cancel_calibration(store_, id))
@@ -886,37 +695,6 @@ Response Api::cancel_calibration(const Request& req, std::int64_t id) {
                    c->campaign_id);
   if (runner_.wake_calibrations) runner_.wake_calibrations();
   return json_response(200, calibration_summary(id, false));
-}
-
-Response Api::static_file(const Request& req) {
-  // A query string means nothing to a file: browsers add them, so it is ignored here.
-  const auto found = resolve_static(options_.static_dir, req.raw_target, req.path);
-  if (found.refusal == StaticRefusal::bad_path)
-    fail(400, "bad_path", "refused path " + quote_for_message(req.path) + ": " + found.reason);
-  if (found.refusal == StaticRefusal::not_found)
-    fail(404, "not_found", "no file at " + quote_for_message(req.path));
-  // Revalidation by size and modification time: the Plotly bundle is not sent on every visit.
-  std::error_code ec;
-  const auto size = std::filesystem::file_size(found.file.path, ec);
-  const auto mtime =
-      std::filesystem::last_write_time(found.file.path, ec).time_since_epoch().count();
-  const std::string etag = "\"" + std::to_string(size) + "-" + std::to_string(mtime) + "\"";
-  if (req.header("if-none-match") == etag) {
-    Response r;
-    r.status = 304;
-    r.content_type.clear();
-    r.headers.emplace_back("ETag", etag);
-    return r;
-  }
-  std::ifstream f(found.file.path, std::ios::binary);
-  if (!f) fail(404, "not_found", "no file at " + quote_for_message(req.path));
-  std::ostringstream buf;
-  buf << f.rdbuf();
-  Response r;
-  r.content_type = found.file.content_type;
-  r.body = buf.str();
-  r.headers.emplace_back("ETag", etag);
-  return r;
 }
 
 }  // namespace ss::api

@@ -1,9 +1,15 @@
+// Serving the dashboard's files (api/static_files.hpp): the path checks, then the file with
+// an ETag so that a revisit costs a 304 instead of the Plotly bundle.
 #include "api/static_files.hpp"
 
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <system_error>
+
+#include "api/request_checks.hpp"
 
 namespace ss::api {
 
@@ -87,6 +93,36 @@ StaticLookup resolve_static(const std::string& root, const std::string& raw_targ
   out.file.path = file_c.string();
   out.file.content_type = content_type_for(file_c.filename().string());
   return out;
+}
+
+Response serve_static(const std::string& root, const Request& req) {
+  // A query string means nothing to a file: browsers add them, so it is ignored here.
+  const auto found = resolve_static(root, req.raw_target, req.path);
+  if (found.refusal == StaticRefusal::bad_path)
+    fail(400, "bad_path", "refused path " + quote_for_message(req.path) + ": " + found.reason);
+  if (found.refusal == StaticRefusal::not_found)
+    fail(404, "not_found", "no file at " + quote_for_message(req.path));
+  // Revalidation by size and modification time: the Plotly bundle is not sent on every visit.
+  std::error_code ec;
+  const auto size = fs::file_size(found.file.path, ec);
+  const auto mtime = fs::last_write_time(found.file.path, ec).time_since_epoch().count();
+  const std::string etag = "\"" + std::to_string(size) + "-" + std::to_string(mtime) + "\"";
+  if (req.header("if-none-match") == etag) {
+    Response r;
+    r.status = 304;
+    r.content_type.clear();
+    r.headers.emplace_back("ETag", etag);
+    return r;
+  }
+  std::ifstream f(found.file.path, std::ios::binary);
+  if (!f) fail(404, "not_found", "no file at " + quote_for_message(req.path));
+  std::ostringstream buf;
+  buf << f.rdbuf();
+  Response r;
+  r.content_type = found.file.content_type;
+  r.body = buf.str();
+  r.headers.emplace_back("ETag", etag);
+  return r;
 }
 
 }  // namespace ss::api

@@ -5,6 +5,8 @@
 #include <optional>
 #include <string>
 
+#include "api/http_message.hpp"
+
 namespace ss::api {
 
 struct StaticFile {
@@ -26,5 +28,9 @@ StaticLookup resolve_static(const std::string& root, const std::string& raw_targ
                             const std::string& path);
 
 std::string content_type_for(const std::string& file_name);
+
+// GET/HEAD of a file below `root`: 200 with an ETag, 304 when If-None-Match holds it; throws
+// HttpError 400 bad_path or 404 not_found.
+Response serve_static(const std::string& root, const Request& req);
 
 }  // namespace ss::api
