@@ -1,12 +1,12 @@
 #pragma once
-// The REST API as plain functions of a request: routing, validation, JSON errors. It knows the
-// store, the orchestrator's spec/plan/report functions and the campaign runner, and nothing of
+// The REST API as a plain function of a request: authentication, the answer cache and the
+// JSON errors around the router (api/router.hpp), which dispatches from the route table
+// (api/routes.hpp) to the handlers (api/handlers_*.cpp). It knows the store, the
+// orchestrator's spec/plan/report functions and the schedulers' controls, and nothing of
 // sockets (api/server.cpp adapts cpp-httplib to it) or of contact laws.
 #include <cstdint>
 #include <functional>
 #include <string>
-#include <utility>
-#include <vector>
 
 #include "api/answer_cache.hpp"
 #include "api/http_message.hpp"
@@ -32,39 +32,15 @@ struct RunnerControl {
 class Api {
  public:
   Api(ApiOptions options, db::Store& store, RunnerControl runner);
+  // Any request, answered: a refusal is a JSON error, never an exception.
   Response handle(const Request& req);
 
-  // Routes as (method, OpenAPI-style path template): what openapi.json must describe.
-  static std::vector<std::pair<std::string, std::string>> routes();
-
  private:
-  Response dispatch(const Request& req);
-  Response create_campaign(const Request& req);
-  Response list_campaigns(const Request& req);
-  Response get_campaign(std::int64_t id);
-  Response cancel_campaign(const Request& req, std::int64_t id);
-  Response campaign_runs(std::int64_t id);
-  Response campaign_sensitivity(std::int64_t id);
-  Response campaign_csv(std::int64_t id);
-  Response get_run(const std::string& hash);
-  Response create_calibration(const Request& req);
-  Response list_calibrations(const Request& req);
-  Response get_calibration(std::int64_t id);
-  Response cancel_calibration(const Request& req, std::int64_t id);
-  json calibration_summary(std::int64_t id, bool detail);
-  Response presets();
-  Response health();
-  json campaign_json(const db::Campaign& c);
-
   ApiOptions options_;
   db::Store& store_;
   RunnerControl runner_;
   double started_at_;
-
   AnswerCache cache_;  // GET /api/campaigns... without a query
 };
-
-// RFC 4180 field: quoted when it holds a comma, a quote, CR or LF (quotes doubled).
-std::string csv_field(const std::string& text);
 
 }  // namespace ss::api

@@ -1,10 +1,20 @@
+// The OpenAPI 3 document of the service (GET /api/openapi.json): its fixed part (info, the
+// schemas of the files and answers, the error responses) as the JSON it is, and its paths and
+// path parameters written from the route table (api/routes.cpp).
 #include "api/openapi.hpp"
+
+#include <cctype>
+#include <map>
+
+#include "api/auth.hpp"
+#include "api/routes.hpp"
 
 namespace ss::api {
 
 namespace {
 
-// Kept as JSON text so it reads like the document it is.
+// Kept as JSON text so it reads like the document it is; "paths" and
+// "components/parameters" are added from the route table.
 constexpr const char* kDocument = R"JSON({
   "openapi": "3.0.3",
   "info": {
@@ -15,15 +25,6 @@ constexpr const char* kDocument = R"JSON({
   "servers": [{"url": "/"}],
   "components": {
     "securitySchemes": {"bearer": {"type": "http", "scheme": "bearer"}},
-    "parameters": {
-      "CampaignId": {"name": "id", "in": "path", "required": true,
-                     "schema": {"type": "integer", "minimum": 1}},
-      "CalibrationId": {"name": "id", "in": "path", "required": true,
-                        "schema": {"type": "integer", "minimum": 1}},
-      "RunHash": {"name": "hash", "in": "path", "required": true,
-                  "description": "SHA-256 of the run's resolved scene, 64 lowercase hex digits",
-                  "schema": {"type": "string", "pattern": "^[0-9a-f]{64}$"}}
-    },
     "responses": {
       "BadRequest": {"description": "malformed JSON, unknown query parameter, bad id or path",
                      "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}},
@@ -185,97 +186,76 @@ constexpr const char* kDocument = R"JSON({
         }
       }
     }
-  },
-  "paths": {
-    "/api/health": {"get": {"summary": "Liveness, versions, scheduler state",
-      "responses": {"200": {"description": "ok", "content": {"application/json": {"schema": {"type": "object"}}}}}}},
-    "/api/openapi.json": {"get": {"summary": "This document",
-      "responses": {"200": {"description": "OpenAPI 3 document", "content": {"application/json": {"schema": {"type": "object"}}}}}}},
-    "/api/presets": {"get": {"summary": "Scene presets with their complete scenes (spreading levels with use: sensitivity_default, note), contact parameters and types, designs",
-      "responses": {"200": {"description": "presets", "content": {"application/json": {"schema": {"type": "object"}}}}}}},
-    "/api/campaigns": {
-      "get": {"summary": "All campaigns with progress, newest first",
-        "responses": {"200": {"description": "campaigns", "content": {"application/json": {"schema": {"type": "array", "items": {"$ref": "#/components/schemas/CampaignState"}}}}}}},
-      "post": {"summary": "Submit a campaign; the embedded scheduler runs it",
-        "security": [{"bearer": []}, {}],
-        "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CampaignFile"}}}},
-        "responses": {
-          "201": {"description": "created (Location header)", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CampaignState"}}}},
-          "200": {"description": "the same file was already submitted: that campaign", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CampaignState"}}}},
-          "400": {"$ref": "#/components/responses/BadRequest"}, "401": {"$ref": "#/components/responses/Unauthorized"},
-          "409": {"$ref": "#/components/responses/Conflict"}, "411": {"$ref": "#/components/responses/LengthRequired"},
-          "413": {"$ref": "#/components/responses/TooLarge"}, "415": {"$ref": "#/components/responses/UnsupportedMediaType"},
-          "422": {"$ref": "#/components/responses/Unprocessable"}}}
-    },
-    "/api/campaigns/{id}": {"get": {"summary": "One campaign: progress, ETA, spec, recent events",
-      "parameters": [{"$ref": "#/components/parameters/CampaignId"}],
-      "responses": {"200": {"description": "campaign", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CampaignDetail"}}}},
-                    "400": {"$ref": "#/components/responses/BadRequest"}, "404": {"$ref": "#/components/responses/NotFound"}}}},
-    "/api/campaigns/{id}/cancel": {"post": {"summary": "Cancel the campaign's queued runs and stop its workers",
-      "security": [{"bearer": []}, {}],
-      "parameters": [{"$ref": "#/components/parameters/CampaignId"}],
-      "requestBody": {"required": false, "content": {"application/json": {"schema": {"type": "object", "maxProperties": 0}}}},
-      "responses": {"200": {"description": "cancelled", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CampaignState"}}}},
-                    "400": {"$ref": "#/components/responses/BadRequest"}, "401": {"$ref": "#/components/responses/Unauthorized"},
-                    "404": {"$ref": "#/components/responses/NotFound"}, "409": {"$ref": "#/components/responses/Conflict"},
-                    "411": {"$ref": "#/components/responses/LengthRequired"}, "413": {"$ref": "#/components/responses/TooLarge"},
-                    "415": {"$ref": "#/components/responses/UnsupportedMediaType"}, "422": {"$ref": "#/components/responses/Unprocessable"}}}},
-    "/api/campaigns/{id}/runs": {"get": {"summary": "The campaign's points with their runs' status, factors and numeric metrics",
-      "parameters": [{"$ref": "#/components/parameters/CampaignId"},
-                     {"name": "series", "in": "query", "required": false,
-                      "description": "comma-separated non-numeric metric or series keys to attach to each finished run (e.g. D43_profile,RA_series)",
-                      "schema": {"type": "string"}}],
-      "responses": {"200": {"description": "runs", "content": {"application/json": {"schema": {"type": "object", "properties": {
-                      "campaign_id": {"type": "integer"}, "factors": {"type": "array", "items": {"type": "string"}},
-                      "metric_keys": {"type": "array", "items": {"type": "string"}},
-                      "runs": {"type": "array", "items": {"$ref": "#/components/schemas/CampaignRun"}}}}}}},
-                    "400": {"$ref": "#/components/responses/BadRequest"}, "404": {"$ref": "#/components/responses/NotFound"}}}},
-    "/api/campaigns/{id}/sensitivity": {"get": {"summary": "The sensitivity report (as `campaign report --json`): oat, morris or sobol section and notes",
-      "parameters": [{"$ref": "#/components/parameters/CampaignId"}],
-      "responses": {"200": {"description": "report", "content": {"application/json": {"schema": {"type": "object"}}}},
-                    "400": {"$ref": "#/components/responses/BadRequest"}, "404": {"$ref": "#/components/responses/NotFound"}}}},
-    "/api/campaigns/{id}/results.csv": {"get": {"summary": "One row per point run: point, replicate, hash, status, factor values, numeric metrics (RFC 4180, CRLF)",
-      "parameters": [{"$ref": "#/components/parameters/CampaignId"}],
-      "responses": {"200": {"description": "CSV", "content": {"text/csv": {"schema": {"type": "string"}}}},
-                    "400": {"$ref": "#/components/responses/BadRequest"}, "404": {"$ref": "#/components/responses/NotFound"}}}},
-    "/api/calibrations": {
-      "get": {"summary": "All calibrations with status, evaluations so far and best misfit, newest first",
-        "responses": {"200": {"description": "calibrations", "content": {"application/json": {"schema": {"type": "array", "items": {"$ref": "#/components/schemas/CalibrationState"}}}}}}},
-      "post": {"summary": "Submit a calibration file; the service fits it in the background",
-        "security": [{"bearer": []}, {}],
-        "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationFile"}}}},
-        "responses": {
-          "201": {"description": "created (Location header)", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationState"}}}},
-          "200": {"description": "the same file was already submitted: that calibration (tried again if it had failed)", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationState"}}}},
-          "400": {"$ref": "#/components/responses/BadRequest"}, "401": {"$ref": "#/components/responses/Unauthorized"},
-          "411": {"$ref": "#/components/responses/LengthRequired"},
-          "413": {"$ref": "#/components/responses/TooLarge"}, "415": {"$ref": "#/components/responses/UnsupportedMediaType"},
-          "422": {"$ref": "#/components/responses/Unprocessable"}}}
-    },
-    "/api/calibrations/{id}": {"get": {"summary": "One calibration: status, best, residuals, uncertainty, identifiable, the full result and the history of evaluations",
-      "parameters": [{"$ref": "#/components/parameters/CalibrationId"}],
-      "responses": {"200": {"description": "calibration", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationDetail"}}}},
-                    "400": {"$ref": "#/components/responses/BadRequest"}, "404": {"$ref": "#/components/responses/NotFound"}}}},
-    "/api/calibrations/{id}/cancel": {"post": {"summary": "Cancel the calibration: its queued runs are cancelled, the fit stops at its next batch",
-      "security": [{"bearer": []}, {}],
-      "parameters": [{"$ref": "#/components/parameters/CalibrationId"}],
-      "requestBody": {"required": false, "content": {"application/json": {"schema": {"type": "object", "maxProperties": 0}}}},
-      "responses": {"200": {"description": "cancelled", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationState"}}}},
-                    "400": {"$ref": "#/components/responses/BadRequest"}, "401": {"$ref": "#/components/responses/Unauthorized"},
-                    "404": {"$ref": "#/components/responses/NotFound"}, "409": {"$ref": "#/components/responses/Conflict"},
-                    "411": {"$ref": "#/components/responses/LengthRequired"}, "413": {"$ref": "#/components/responses/TooLarge"},
-                    "415": {"$ref": "#/components/responses/UnsupportedMediaType"}, "422": {"$ref": "#/components/responses/Unprocessable"}}}},
-    "/api/runs/{hash}": {"get": {"summary": "One run: resolved scene, metrics, series",
-      "parameters": [{"$ref": "#/components/parameters/RunHash"}],
-      "responses": {"200": {"description": "run", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Run"}}}},
-                    "400": {"$ref": "#/components/responses/BadRequest"}, "404": {"$ref": "#/components/responses/NotFound"}}}}
   }
 })JSON";
+
+// components/responses names of the error statuses a route lists.
+const std::map<int, const char*> kRefusalNames = {
+    {400, "BadRequest"},   {401, "Unauthorized"},
+    {404, "NotFound"},     {405, "MethodNotAllowed"},
+    {409, "Conflict"},     {411, "LengthRequired"},
+    {413, "TooLarge"},     {415, "UnsupportedMediaType"},
+    {422, "Unprocessable"}};
+
+json parameter_object(const PathParam& p) {
+  json j = {{"name", p.name}, {"in", "path"}, {"required", true}};
+  if (*p.description) j["description"] = p.description;
+  j["schema"] = p.kind == PathParam::Kind::positive_id
+                    ? json{{"type", "integer"}, {"minimum", 1}}
+                    : json{{"type", "string"}, {"pattern", "^[0-9a-f]{64}$"}};
+  return j;
+}
+
+json request_body(const Route& r) {
+  const bool file = r.body == Body::json_file;
+  const json schema = file ? json{{"$ref", std::string("#/components/schemas/") + r.request_schema}}
+                           : json{{"type", "object"}, {"maxProperties", 0}};
+  return {{"required", file}, {"content", {{"application/json", {{"schema", schema}}}}}};
+}
+
+json operation(const Route& r) {
+  json op = {{"summary", r.summary}};
+  if (needs_token(r.method))
+    op["security"] = json::array({{{"bearer", json::array()}}, json::object()});
+  json params = json::array();
+  for (const auto& p : r.path_params)
+    params.push_back({{"$ref", std::string("#/components/parameters/") + p.component}});
+  for (const auto& q : r.query)
+    params.push_back({{"name", q.name},
+                      {"in", "query"},
+                      {"required", false},
+                      {"description", q.description},
+                      {"schema", {{"type", "string"}}}});
+  if (!params.empty()) op["parameters"] = params;
+  if (r.body != Body::none) op["requestBody"] = request_body(r);
+  json responses = json::object();
+  for (const auto& a : r.answers)
+    responses[std::to_string(a.status)] = {{"description", a.description},
+                                           {"content", {{a.media_type, {{"schema", a.schema}}}}}};
+  for (int status : r.refusals)
+    responses[std::to_string(status)] = {
+        {"$ref", std::string("#/components/responses/") + kRefusalNames.at(status)}};
+  op["responses"] = responses;
+  return op;
+}
+
+json document() {
+  json doc = json::parse(kDocument);
+  json& paths = doc["paths"];
+  json& parameters = doc["components"]["parameters"];
+  for (const Route& r : route_table()) {
+    std::string method = r.method;
+    for (auto& c : method) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    paths[r.path][method] = operation(r);
+    for (const auto& p : r.path_params) parameters[p.component] = parameter_object(p);
+  }
+  return doc;
+}
 
 }  // namespace
 
 json openapi_document(const std::string& version) {
-  static const json doc = json::parse(kDocument);
+  static const json doc = document();
   json out = doc;
   out["info"]["version"] = version;
   return out;
