@@ -6,8 +6,8 @@
 #include <optional>
 
 #include "db/store.hpp"
-#include "orchestrator/calibrate.hpp"
-#include "orchestrator/calibration_spec.hpp"
+#include "orchestrator/calibration/calibration_spec.hpp"
+#include "orchestrator/calibration/service.hpp"
 
 namespace ss::api {
 

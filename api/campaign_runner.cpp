@@ -6,7 +6,7 @@
 #include <optional>
 
 #include "db/store.hpp"
-#include "orchestrator/calibrate.hpp"
+#include "orchestrator/calibration/service.hpp"
 #include "orchestrator/campaign_spec.hpp"
 #include "orchestrator/local_executor.hpp"
 #include "orchestrator/scheduler.hpp"

@@ -14,7 +14,7 @@
 #include <sstream>
 
 #include "engine/cli.hpp"
-#include "orchestrator/calibrate.hpp"
+#include "orchestrator/calibration/service.hpp"
 #include "orchestrator/cli_util.hpp"
 
 namespace ss {

@@ -1,5 +1,5 @@
 // Calibration files: ss::calibration::parse_calibration_spec.
-#include "orchestrator/calibration_spec.hpp"
+#include "orchestrator/calibration/calibration_spec.hpp"
 #include "tests/fuzz/fuzz_common.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

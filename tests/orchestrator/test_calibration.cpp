@@ -5,10 +5,10 @@
 #include <cmath>
 #include <functional>
 
-#include "orchestrator/calibrate.hpp"
-#include "orchestrator/calibration_spec.hpp"
-#include "orchestrator/identifiability.hpp"
-#include "orchestrator/surrogate_gp.hpp"
+#include "orchestrator/calibration/calibration_spec.hpp"
+#include "orchestrator/calibration/fit.hpp"
+#include "orchestrator/calibration/identifiability.hpp"
+#include "orchestrator/calibration/surrogate_gp.hpp"
 
 using namespace ss;
 using namespace ss::calibration;

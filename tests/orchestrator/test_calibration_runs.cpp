@@ -11,8 +11,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "orchestrator/calibrate.hpp"
-#include "orchestrator/calibration_spec.hpp"
+#include "orchestrator/calibration/calibration_spec.hpp"
+#include "orchestrator/calibration/service.hpp"
 #include "tests/temp_dir.hpp"
 
 using namespace ss;

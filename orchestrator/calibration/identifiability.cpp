@@ -1,4 +1,4 @@
-#include "orchestrator/identifiability.hpp"
+#include "orchestrator/calibration/identifiability.hpp"
 
 #include <cmath>
 #include <limits>

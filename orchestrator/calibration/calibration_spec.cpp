@@ -1,4 +1,4 @@
-#include "orchestrator/calibration_spec.hpp"
+#include "orchestrator/calibration/calibration_spec.hpp"
 
 #include <algorithm>
 #include <map>

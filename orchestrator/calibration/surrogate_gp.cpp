@@ -1,4 +1,4 @@
-#include "orchestrator/surrogate_gp.hpp"
+#include "orchestrator/calibration/surrogate_gp.hpp"
 
 #include <algorithm>
 #include <cmath>
