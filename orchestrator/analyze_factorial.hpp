@@ -1,5 +1,5 @@
 #pragma once
-// Main effects of a full factorial design (design_full_factorial.hpp), one metric at a time.
+// Main effects of a full factorial design (designs/full_factorial_sampler.hpp), per metric.
 // For factor i and each of its levels l: the mean of the outputs over the design points where
 // x_i = l (every combination of the other factors' levels, so the others average out); the main
 // effect of the level is that mean minus the grand mean, and `effect` = max - min of the level

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "orchestrator/design_morris.hpp"
+#include "orchestrator/designs/morris_sampler.hpp"
 #include "orchestrator/problem.hpp"
 
 namespace ss::sa {

@@ -1,5 +1,5 @@
 #pragma once
-// One-factor-at-a-time effects from an OAT design (design_oat.hpp), one metric at a time.
+// One-factor-at-a-time effects from an OAT design (designs/oat_sampler.hpp), one metric at a time.
 // Per factor: the metric against level (the reference run counts as the reference level), the
 // mean and spread of the replicates at each level, and effect = max - min of the level means.
 // Noise rule: `within_noise` is true when effect <= 2 * noise_std, noise_std being the standard
@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "orchestrator/design_oat.hpp"
+#include "orchestrator/designs/oat_sampler.hpp"
 #include "orchestrator/problem.hpp"
 
 namespace ss::sa {

@@ -1,5 +1,5 @@
 #pragma once
-// First-order and total Sobol indices from a Saltelli design (design_sobol.hpp):
+// First-order and total Sobol indices from a Saltelli design (designs/sobol_sampler.hpp):
 //   S1_i = mean(f_B (f_ABi - f_A)) / V          (Saltelli et al. 2010)
 //   ST_i = mean((f_A - f_ABi)^2) / (2 V)        (Jansen 1999)
 // V the variance of f over A and B together; y is centred first, which leaves both estimators
@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "orchestrator/design_sobol.hpp"
+#include "orchestrator/designs/sobol_sampler.hpp"
 #include "orchestrator/problem.hpp"
 
 namespace ss::sa {

@@ -1,10 +1,11 @@
+// Expansion of a campaign into runs: the design's points (through its registry entry), then
+// the replicates, each run a resolved scene checked by parse_scene and keyed by its hash.
 #include "orchestrator/campaign_plan.hpp"
 
 #include <stdexcept>
 
 #include "engine/scene.hpp"
-#include "orchestrator/design_full_factorial.hpp"
-#include "orchestrator/design_lhs.hpp"
+#include "orchestrator/designs/registry.hpp"
 #include "orchestrator/sha256.hpp"
 
 namespace ss::campaign {
@@ -25,26 +26,6 @@ doe::Problem make_problem(const CampaignSpec& spec) {
     p.factors.push_back(std::move(df));
   }
   return p;
-}
-
-// Design rows before any sample is drawn, so a typo cannot allocate millions of points.
-std::size_t design_rows(const CampaignSpec& spec, const doe::Problem& p) {
-  const auto& d = spec.design;
-  const std::size_t dim = p.dim();
-  if (d.type == "oat") {
-    std::size_t rows = 1;
-    for (const auto& f : p.factors)
-      for (double level : f.levels) rows += level != *f.reference ? 1 : 0;
-    return rows;
-  }
-  if (d.type == "full_factorial") {
-    double rows = 1;
-    for (const auto& f : p.factors) rows *= static_cast<double>(f.levels.size());
-    return rows > 1e12 ? static_cast<std::size_t>(1e12) : static_cast<std::size_t>(rows);
-  }
-  if (d.type == "lhs") return d.n;
-  if (d.type == "sobol") return d.n * (dim + 2);
-  return d.r * (dim + 1);  // morris
 }
 
 std::size_t total_runs(const CampaignSpec& spec, std::size_t rows) {
@@ -126,8 +107,9 @@ CampaignPlan plan_campaign(const CampaignSpec& spec) {
   plan.spec = spec;
   plan.problem = make_problem(spec);
   const auto& d = spec.design;
+  const DesignEntry& design_entry = design(d.type);
 
-  const std::size_t rows = design_rows(spec, plan.problem);
+  const std::size_t rows = design_entry.rows(d, plan.problem);
   const std::size_t runs = total_runs(spec, rows);
   if (runs > spec.limits.max_runs)
     throw InputError("design", "the " + d.type + " design makes " + std::to_string(runs) +
@@ -135,21 +117,7 @@ CampaignPlan plan_campaign(const CampaignSpec& spec) {
                                    " points with their replicates), more than limits.max_runs = " +
                                    std::to_string(spec.limits.max_runs));
   try {
-    if (d.type == "oat") {
-      plan.oat = doe::oat(plan.problem);
-      plan.points = plan.oat->points;
-    } else if (d.type == "full_factorial") {
-      plan.points = doe::full_factorial(plan.problem, spec.limits.max_runs);
-    } else if (d.type == "lhs") {
-      plan.points = doe::lhs(plan.problem, d.n, d.seed);
-    } else if (d.type == "sobol") {
-      auto s = doe::saltelli(plan.problem, d.n, d.seed);
-      plan.sobol = s.layout;
-      plan.points = std::move(s.points);
-    } else {
-      plan.morris = doe::morris(plan.problem, d.r, d.levels, d.seed);
-      plan.points = plan.morris->points;
-    }
+    design_entry.expand(plan);
   } catch (const std::invalid_argument& e) {
     throw InputError("design", e.what());
   } catch (const std::length_error& e) {
@@ -168,7 +136,8 @@ CampaignPlan plan_campaign(const CampaignSpec& spec) {
       factors[names[i]] = x[i];
     }
     // Replicates of the reference (oat's row 0), or of every point if asked.
-    const bool replicated = spec.replicates.every_point || (plan.oat && k == 0);
+    const bool replicated =
+        spec.replicates.every_point || (design_entry.around_reference && k == 0);
     add_point(plan, static_cast<std::int64_t>(k), scene, factors, replicated);
   }
   return plan;

@@ -9,9 +9,9 @@
 
 #include "db/store.hpp"
 #include "orchestrator/campaign_spec.hpp"
-#include "orchestrator/design_morris.hpp"
-#include "orchestrator/design_oat.hpp"
-#include "orchestrator/design_sobol.hpp"
+#include "orchestrator/designs/morris_sampler.hpp"
+#include "orchestrator/designs/oat_sampler.hpp"
+#include "orchestrator/designs/sobol_sampler.hpp"
 #include "orchestrator/problem.hpp"
 
 namespace ss::campaign {

@@ -1,3 +1,5 @@
+// Parsing and validation of the campaign file (campaign_spec.hpp); the design object is read
+// by the design registry.
 #include "orchestrator/campaign_spec.hpp"
 
 #include <algorithm>
@@ -6,17 +8,25 @@
 #include <sstream>
 
 #include "engine/scene.hpp"
+#include "orchestrator/designs/registry.hpp"
 #include "orchestrator/sha256.hpp"
 
 namespace ss::campaign {
 
 namespace {
 
-const std::vector<std::string> kDesignTypes = {"oat", "full_factorial", "lhs", "sobol", "morris"};
 const std::vector<std::string> kContactChoices = {"po/po", "po/pl", "po/bl", "all"};
 
 // Keys that identify a run rather than describe it: the replicates own them.
 const std::set<std::string> kNotFactors = {"kind", "seed", "replicate", "contact"};
+
+// "oat, full_factorial": the designs whose factors give these values.
+std::string designs_taking(FactorValues values) {
+  std::string names;
+  for (const auto& d : designs())
+    if (d.factor_values == values) names += (names.empty() ? "" : ", ") + d.name;
+  return names;
+}
 
 std::string indexed(const std::string& path, std::size_t i) {
   return path + "[" + std::to_string(i) + "]";
@@ -115,26 +125,6 @@ json parse_base_scene(const json& base, const std::string& path) {
 
 namespace {
 
-DesignSpec parse_design(ObjectReader d) {
-  DesignSpec s;
-  s.type = d.string("type", kDesignTypes);
-  constexpr long long kMaxSeed = 1LL << 53;
-  if (s.type == "lhs") {
-    s.n = static_cast<std::size_t>(d.integer("n", 1, 10000000));
-  } else if (s.type == "sobol") {
-    s.n = static_cast<std::size_t>(d.integer("n", 2, 10000000));
-  } else if (s.type == "morris") {
-    s.r = static_cast<std::size_t>(d.integer("r", 2, 1000000));
-    s.levels = static_cast<std::size_t>(d.integer_or("levels", 4, 2, 1000));
-    if (s.levels % 2 != 0)
-      throw InputError(d.path_of("levels"), "must be even (so the Morris step stays on the grid)");
-  }
-  if (s.type == "lhs" || s.type == "sobol" || s.type == "morris")
-    s.seed = static_cast<std::uint64_t>(d.integer_or("seed", 0, 0, kMaxSeed));
-  d.finish();
-  return s;
-}
-
 ReplicateSpec parse_replicates(ObjectReader r) {
   ReplicateSpec s;
   s.same_initial_state = static_cast<int>(r.integer_or("same_initial_state", 1, 1, 1000));
@@ -219,7 +209,8 @@ FactorSpec parse_factor(const json& factor, const std::string& path, const json&
     s.bounds = std::array<double, 2>{b[0], b[1]};
   }
   if (s.levels.empty() && !s.bounds)
-    throw InputError(f.path(), "needs levels (oat, full_factorial) or bounds (lhs, sobol, morris)");
+    throw InputError(f.path(), "needs levels (" + designs_taking(FactorValues::levels) +
+                                   ") or bounds (" + designs_taking(FactorValues::bounds) + ")");
   f.finish();
 
   // An unknown scene field: parse_scene refuses the key; say so in the factor's words.
@@ -310,7 +301,7 @@ CampaignSpec parse_campaign_spec(const json& j) {
       throw InputError("name", "must not contain control characters (byte " + std::to_string(c) +
                                    "); use printable text");
   s.base_scene = parse_base_scene(r.raw("base"), "base");
-  s.design = parse_design(r.object("design"));
+  s.design = parse_design_spec(r.object("design"));
   if (r.has("replicates")) s.replicates = parse_replicates(r.object("replicates"));
   if (r.has("metrics")) s.metrics = parse_metrics(r.raw("metrics"));
   if (r.has("limits")) s.limits = parse_limits(r.object("limits"));
@@ -321,7 +312,8 @@ CampaignSpec parse_campaign_spec(const json& j) {
   r.finish();
 
   const std::string& type = s.design.type;
-  const bool uses_levels = type == "oat" || type == "full_factorial";
+  const DesignEntry& design_entry = design(type);
+  const bool uses_levels = design_entry.factor_values == FactorValues::levels;
   for (std::size_t i = 0; i < factors.size(); ++i) {
     const std::string path = indexed("factors", i);
     FactorSpec f = parse_factor(factors[i], path, s.base_scene);
@@ -330,7 +322,7 @@ CampaignSpec parse_campaign_spec(const json& j) {
         throw InputError(
             path, "varies " + f.name() + " again (as factors[" + std::to_string(k) + "] does)");
       // Outside oat, factors are set together: `all` and one of its types would overwrite.
-      if (type != "oat" && factors_overlap(f, s.factors[k]))
+      if (!design_entry.around_reference && factors_overlap(f, s.factors[k]))
         throw InputError(path, f.name() + " overlaps " + s.factors[k].name() + " (factors[" +
                                    std::to_string(k) + "]); only oat may vary both");
     }
@@ -338,14 +330,16 @@ CampaignSpec parse_campaign_spec(const json& j) {
       throw InputError(path + ".levels", "is required by the " + type + " design");
     if (!uses_levels && !f.bounds)
       throw InputError(path + ".bounds", "is required by the " + type + " design");
-    if (type == "oat" && !base_value(s.base_scene, f)) {
+    if (design_entry.around_reference && !base_value(s.base_scene, f)) {
       throw InputError(path + ".param",
                        f.contact == "all"
-                           ? "oat varies around the base scene's value, but its po/po, po/pl and "
-                             "po/bl values of " +
+                           ? type +
+                                 " varies around the base scene's value, but its po/po, po/pl and "
+                                 "po/bl values of " +
                                  f.param + " differ; vary each type separately"
-                           : "oat varies around the base scene's value, and the base scene has "
-                             "none for " +
+                           : type +
+                                 " varies around the base scene's value, and the base scene has "
+                                 "none for " +
                                  f.name());
     }
     for (std::size_t k = 0; k < f.levels.size(); ++k)
@@ -358,7 +352,8 @@ CampaignSpec parse_campaign_spec(const json& j) {
   }
 
   const auto& rep = s.replicates;
-  if (type != "oat" && !rep.every_point && (rep.same_initial_state > 1 || rep.new_generation > 0))
+  if (!design_entry.around_reference && !rep.every_point &&
+      (rep.same_initial_state > 1 || rep.new_generation > 0))
     throw InputError("replicates.every_point",
                      "a " + type +
                          " design has no reference point to replicate; set every_point "

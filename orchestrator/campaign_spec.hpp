@@ -22,14 +22,14 @@ bool is_contact_param(const std::string& param);
 struct FactorSpec {
   std::string param;    // a contact parameter, a numeric scene field, or a dotted path into one
   std::string contact;  // "po/po", "po/pl", "po/bl" or "all"; empty where no contact applies
-  std::vector<double> levels;                   // for oat and full_factorial
-  std::optional<std::array<double, 2>> bounds;  // [lo, hi], for lhs, sobol and morris
+  std::vector<double> levels;                   // for the designs that take levels (oat, ...)
+  std::optional<std::array<double, 2>> bounds;  // [lo, hi], for the others (lhs, sobol, ...)
   // The name reports use: PARAM@CONTACT, or PARAM where no contact applies.
   std::string name() const { return contact.empty() ? param : param + "@" + contact; }
 };
 
 struct DesignSpec {
-  std::string type;        // oat, full_factorial, lhs, sobol, morris
+  std::string type;        // a design of orchestrator/designs/registry.hpp
   std::size_t n = 0;       // lhs: points; sobol: base samples N
   std::size_t r = 0;       // morris: trajectories
   std::size_t levels = 4;  // morris: grid levels (even)

@@ -1,3 +1,5 @@
+// The sensitivity report: a campaign's metric rows grouped by design point, its design's
+// section per metric (designs/registry.hpp), the replicate noise, and the ranked text tables.
 #include "orchestrator/report.hpp"
 
 #include <algorithm>
@@ -7,86 +9,11 @@
 #include <set>
 #include <sstream>
 
-#include "orchestrator/analyze_factorial.hpp"
-#include "orchestrator/analyze_morris.hpp"
-#include "orchestrator/analyze_regression.hpp"
-#include "orchestrator/analyze_oat.hpp"
-#include "orchestrator/analyze_sobol.hpp"
+#include "orchestrator/designs/registry.hpp"
 
 namespace ss::campaign {
 
 namespace {
-
-using Values = std::vector<std::vector<double>>;  // per design point, the finite values
-
-double stdev(const std::vector<double>& v) {
-  if (v.size() < 2) return 0;
-  double m = 0;
-  for (double x : v) m += x;
-  m /= static_cast<double>(v.size());
-  double s = 0;
-  for (double x : v) s += (x - m) * (x - m);
-  return std::sqrt(s / static_cast<double>(v.size() - 1));
-}
-
-json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
-json oat_section(const CampaignPlan& plan, const Values& values, const std::string& metric,
-                 std::vector<std::string>& notes) {
-  const auto& design = *plan.oat;
-  if (values[0].empty()) {
-    notes.push_back(metric + ": the reference point has no value; oat skipped");
-    return nullptr;
-  }
-  // Levels whose runs gave no value drop out; the rest are still compared with the reference.
-  doe::OatDesign reduced;
-  Values y;
-  for (std::size_t k = 0; k < design.points.size(); ++k) {
-    if (values[k].empty()) {
-      notes.push_back(metric + ": point " + std::to_string(k) + " has no value; left out");
-      continue;
-    }
-    reduced.points.push_back(design.points[k]);
-    reduced.varied.push_back(design.varied[k]);
-    y.push_back(values[k]);
-  }
-  const bool noise_known = values[0].size() >= 2;
-  const double noise = stdev(values[0]);
-  const auto res = sa::analyze_oat(plan.problem, reduced, y, noise);
-  json out = json::object();
-  for (const auto& f : res.factors) {
-    out[f.name] = {{"levels", f.levels},
-                   {"mean", f.mean},
-                   {"std", f.stdev},
-                   {"n", f.n},
-                   {"effect", f.effect},
-                   {"noise_std", noise_known ? json(noise) : json(nullptr)},
-                   {"within_noise", noise_known ? json(f.within_noise) : json(nullptr)}};
-  }
-  return out;
-}
-
-// Pooled standard deviation of groups of repeated values: sqrt(sum (n_g - 1) s_g^2 /
-// sum (n_g - 1)) over the groups with at least 2 values. {std, runs, groups}; runs = 0 if none.
-struct Pooled {
-  double std = 0;
-  std::size_t runs = 0, groups = 0;
-};
-Pooled pooled(const std::vector<std::vector<double>>& groups) {
-  Pooled p;
-  double ss = 0;
-  std::size_t dof = 0;
-  for (const auto& g : groups) {
-    if (g.size() < 2) continue;
-    const double s = stdev(g);
-    ss += static_cast<double>(g.size() - 1) * s * s;
-    dof += g.size() - 1;
-    p.runs += g.size();
-    ++p.groups;
-  }
-  if (dof) p.std = std::sqrt(ss / static_cast<double>(dof));
-  return p;
-}
 
 json pooled_json(const Pooled& p) {
   return {{"std", p.runs ? json(p.std) : json(nullptr)}, {"runs", p.runs}, {"points", p.groups}};
@@ -122,18 +49,6 @@ json noise_section(const std::vector<db::MetricRow>& rows, const std::string& me
   return out;
 }
 
-// One value per point, the mean of its replicates; empty if a point has none.
-std::vector<double> point_means(const Values& values) {
-  std::vector<double> y;
-  for (const auto& v : values) {
-    if (v.empty()) return {};
-    double m = 0;
-    for (double x : v) m += x;
-    y.push_back(m / static_cast<double>(v.size()));
-  }
-  return y;
-}
-
 std::string fmt(const json& v, int width) {
   char buf[64];
   if (v.is_number()) {
@@ -152,7 +67,7 @@ std::string fmt(const json& v, int width) {
 
 json report_from_rows(const CampaignPlan& plan, const std::vector<db::MetricRow>& rows) {
   const std::size_t n_points = plan.points.size();
-  std::map<std::string, Values> by_metric;
+  std::map<std::string, PointValues> by_metric;
   for (const auto& row : rows) {
     if (row.point_index < 0 || static_cast<std::size_t>(row.point_index) >= n_points) continue;
     auto& values = by_metric[row.key];
@@ -166,13 +81,8 @@ json report_from_rows(const CampaignPlan& plan, const std::vector<db::MetricRow>
     for (const auto& [key, v] : by_metric) metrics.push_back(key);
   }
 
-  const std::string& type = plan.spec.design.type;
-  const std::string section = plan.oat      ? "oat"
-                              : plan.morris ? "morris"
-                              : plan.sobol  ? "sobol"
-                              : type == "full_factorial" ? "factorial"
-                              : type == "lhs"            ? "regression"
-                                                         : "";
+  const DesignEntry& design_entry = design(plan.spec.design.type);
+  const std::string& section = design_entry.report_section;
   json out = json::object();
   if (section.empty()) {
     notes.push_back("the " + plan.spec.design.type +
@@ -187,59 +97,10 @@ json report_from_rows(const CampaignPlan& plan, const std::vector<db::MetricRow>
       notes.push_back(metric + ": no run reported this metric");
       continue;
     }
-    const Values& values = it->second;
     if (const json noise = noise_section(rows, metric, n_points); !noise.is_null())
       out["noise"][metric] = noise;
-    if (plan.oat) {
-      const json s = oat_section(plan, values, metric, notes);
-      if (!s.is_null()) out["oat"][metric] = s;
-      continue;
-    }
-    const auto y = point_means(values);
-    if (y.empty()) {
-      notes.push_back(metric + ": some design points have no value; " + section + " skipped");
-      continue;
-    }
-    json m = json::object();
-    if (section == "factorial") {
-      const Pooled noise = pooled(values);
-      const auto r = sa::analyze_factorial(plan.problem, plan.points, y, noise.std);
-      for (const auto& f : r.factors)
-        m[f.name] = {{"levels", f.levels},
-                     {"mean", f.mean},
-                     {"main_effect", f.main_effect},
-                     {"effect", f.effect},
-                     {"noise_std", noise.runs ? json(f.effect_noise_std) : json(nullptr)},
-                     {"within_noise", noise.runs ? json(f.within_noise) : json(nullptr)},
-                     {"interaction_share", r.interaction_share}};
-    } else if (section == "regression") {
-      try {
-        const auto r = sa::analyze_regression(plan.problem, plan.points, y);
-        for (std::size_t i = 0; i < r.names.size(); ++i)
-          m[r.names[i]] = {{"SRC", r.src[i]},
-                           {"abs_SRC", std::abs(r.src[i])},
-                           {"spearman", r.spearman[i]},
-                           {"R2", r.r2}};
-      } catch (const std::invalid_argument& e) {
-        notes.push_back(metric + ": " + e.what());
-        continue;
-      }
-    } else if (plan.morris) {
-      const auto r = sa::analyze_morris(plan.problem, *plan.morris, y, plan.spec.design.seed);
-      for (std::size_t i = 0; i < r.names.size(); ++i)
-        m[r.names[i]] = {{"mu", number_or_null(r.mu[i])},
-                         {"mu_star", number_or_null(r.mu_star[i])},
-                         {"mu_star_conf", number_or_null(r.mu_star_conf[i])},
-                         {"sigma", number_or_null(r.sigma[i])}};
-    } else {
-      const auto r = sa::analyze_sobol(plan.problem, *plan.sobol, y, plan.spec.design.seed);
-      for (std::size_t i = 0; i < r.names.size(); ++i)
-        m[r.names[i]] = {{"S1", number_or_null(r.S1[i])},
-                         {"S1_conf", number_or_null(r.S1_conf[i])},
-                         {"ST", number_or_null(r.ST[i])},
-                         {"ST_conf", number_or_null(r.ST_conf[i])}};
-    }
-    out[section][metric] = m;
+    const json m = design_entry.analyse(plan, it->second, metric, notes);
+    if (!m.is_null()) out[section][metric] = m;
   }
   if (!notes.empty()) out["notes"] = notes;
   return out;
@@ -253,21 +114,11 @@ json campaign_report(db::Store& store, std::int64_t campaign_id) {
 }
 
 std::string report_table(const json& report) {
-  struct Column {
-    const char* title;
-    const char* key;
-  };
-  const std::vector<std::pair<std::string, std::vector<Column>>> sections = {
-      {"oat", {{"effect", "effect"}, {"noise_std", "noise_std"}, {"in noise", "within_noise"}}},
-      {"morris",
-       {{"mu_star", "mu_star"}, {"conf", "mu_star_conf"}, {"mu", "mu"}, {"sigma", "sigma"}}},
-      {"sobol", {{"ST", "ST"}, {"ST_conf", "ST_conf"}, {"S1", "S1"}, {"S1_conf", "S1_conf"}}},
-      {"factorial",
-       {{"effect", "effect"}, {"noise_std", "noise_std"}, {"in noise", "within_noise"}}},
-      {"regression", {{"|SRC|", "abs_SRC"}, {"SRC", "SRC"}, {"spearman", "spearman"}, {"R2", "R2"}}}};
   std::ostringstream out;
-  for (const auto& [name, columns] : sections) {
-    if (!report.contains(name)) continue;
+  for (const auto& d : designs()) {
+    const std::string& name = d.report_section;
+    const auto& columns = d.columns;
+    if (name.empty() || !report.contains(name)) continue;
     for (const auto& [metric, factors] : report[name].items()) {
       out << name << ": " << metric << "\n";
       std::vector<std::pair<double, std::string>> ranked;

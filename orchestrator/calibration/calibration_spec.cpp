@@ -1,3 +1,4 @@
+// Parsing and validation of the calibration file (calibration_spec.hpp).
 #include "orchestrator/calibration/calibration_spec.hpp"
 
 #include <algorithm>

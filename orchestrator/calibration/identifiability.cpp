@@ -1,3 +1,4 @@
+// Gauss-Newton covariance and identifiability from the SVD of the weighted Jacobian.
 #include "orchestrator/calibration/identifiability.hpp"
 
 #include <cmath>

@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <string>
 
-#include "orchestrator/design_lhs.hpp"
+#include "orchestrator/designs/lhs_sampler.hpp"
 
 namespace ss::calibration {
 

@@ -1,3 +1,4 @@
+// The Gaussian process and the quadratic response surface (surrogate_gp.hpp).
 #include "orchestrator/calibration/surrogate_gp.hpp"
 
 #include <algorithm>

@@ -10,6 +10,7 @@ endif()
 get_filename_component(SS_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/../.. ABSOLUTE)
 find_package(OpenMP REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 # The parsers, instrumented (coverage for libFuzzer, ASan, UBSan) at -O1; what they link but
 # never run while parsing (the DEM kernel, generation, analysis) plain, so the build stays short.
@@ -21,15 +22,20 @@ set(SS_FUZZ_PARSER_SOURCES
   ${SS_ROOT}/engine/size_distribution.cpp ${SS_ROOT}/engine/vtk_writer.cpp
   ${SS_ROOT}/orchestrator/campaign_spec.cpp
   ${SS_ROOT}/orchestrator/calibration/calibration_spec.cpp ${SS_ROOT}/orchestrator/sha256.cpp)
+# The design registry the campaign parser reads, with what its entries call.
+file(GLOB SS_FUZZ_DESIGNS CONFIGURE_DEPENDS ${SS_ROOT}/orchestrator/designs/*.cpp)
+list(APPEND SS_FUZZ_PARSER_SOURCES ${SS_FUZZ_DESIGNS})
 file(GLOB SS_FUZZ_SCENES CONFIGURE_DEPENDS ${SS_ROOT}/engine/scenes/*.cpp)
 file(GLOB SS_FUZZ_SUPPORT_SOURCES CONFIGURE_DEPENDS ${SS_ROOT}/engine/analysis/*.cpp)
 list(APPEND SS_FUZZ_SUPPORT_SOURCES ${SS_ROOT}/engine/system.cpp ${SS_ROOT}/engine/contact_batch.cpp ${SS_ROOT}/engine/generation.cpp
      ${SS_ROOT}/engine/material.cpp)
+file(GLOB SS_FUZZ_ANALYSERS CONFIGURE_DEPENDS ${SS_ROOT}/orchestrator/analyze_*.cpp)
+list(APPEND SS_FUZZ_SUPPORT_SOURCES ${SS_FUZZ_ANALYSERS} ${SS_ROOT}/orchestrator/sobol_sequence.cpp)
 
 add_library(ss_fuzz_support STATIC ${SS_FUZZ_SUPPORT_SOURCES})
 target_include_directories(ss_fuzz_support PUBLIC ${SS_ROOT})
 target_compile_options(ss_fuzz_support PRIVATE -O1)
-target_link_libraries(ss_fuzz_support PUBLIC OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
+target_link_libraries(ss_fuzz_support PUBLIC OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json Eigen3::Eigen)
 target_precompile_headers(ss_fuzz_support PRIVATE <nlohmann/json.hpp> <vector> <string>)
 
 add_library(ss_fuzz_parsers STATIC ${SS_FUZZ_PARSER_SOURCES} ${SS_FUZZ_SCENES})

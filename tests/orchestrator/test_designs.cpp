@@ -5,11 +5,11 @@
 #include <cmath>
 #include <set>
 
-#include "orchestrator/design_full_factorial.hpp"
-#include "orchestrator/design_lhs.hpp"
-#include "orchestrator/design_morris.hpp"
-#include "orchestrator/design_oat.hpp"
-#include "orchestrator/design_sobol.hpp"
+#include "orchestrator/designs/full_factorial_sampler.hpp"
+#include "orchestrator/designs/lhs_sampler.hpp"
+#include "orchestrator/designs/morris_sampler.hpp"
+#include "orchestrator/designs/oat_sampler.hpp"
+#include "orchestrator/designs/sobol_sampler.hpp"
 #include "orchestrator/sobol_sequence.hpp"
 
 using namespace ss::doe;

@@ -1,4 +1,5 @@
-#include "orchestrator/design_sobol.hpp"
+// Saltelli points (A, AB_i, B interleaved) from a scrambled Sobol sequence.
+#include "orchestrator/designs/sobol_sampler.hpp"
 
 #include <algorithm>
 #include <stdexcept>

@@ -1,4 +1,5 @@
-#include "orchestrator/design_oat.hpp"
+// One-factor-at-a-time points around the reference.
+#include "orchestrator/designs/oat_sampler.hpp"
 
 #include <stdexcept>
 

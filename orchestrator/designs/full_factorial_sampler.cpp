@@ -1,4 +1,5 @@
-#include "orchestrator/design_full_factorial.hpp"
+// Full factorial points: every combination of the factors' levels.
+#include "orchestrator/designs/full_factorial_sampler.hpp"
 
 #include <stdexcept>
 

@@ -1,4 +1,5 @@
-#include "orchestrator/design_lhs.hpp"
+// Latin hypercube points: one per stratum in every dimension.
+#include "orchestrator/designs/lhs_sampler.hpp"
 
 #include <algorithm>
 #include <numeric>

@@ -1,4 +1,5 @@
-#include "orchestrator/design_morris.hpp"
+// Morris trajectories on the p-level grid, scaled to the factors' bounds.
+#include "orchestrator/designs/morris_sampler.hpp"
 
 #include <numeric>
 #include <stdexcept>

@@ -1,0 +1,26 @@
+#pragma once
+// The design entries registry.cpp lists, one per <name>_design.cpp (internal to designs/).
+#include <cstdint>
+
+#include "orchestrator/designs/registry.hpp"
+
+namespace ss::campaign {
+
+DesignEntry oat_design();
+DesignEntry full_factorial_design();
+DesignEntry lhs_design();
+DesignEntry sobol_design();
+DesignEntry morris_design();
+
+// Seeds are JSON integers a double holds exactly.
+inline constexpr long long kMaxSeed = 1LL << 53;
+inline DesignField seed_field() {
+  return {"seed", 0, kMaxSeed, 0,
+          [](DesignSpec& s, long long v) { s.seed = static_cast<std::uint64_t>(v); }};
+}
+
+// The point means of a sampling design's metric, or empty with a note that `section` skips it.
+std::vector<double> means_or_note(const PointValues& values, const std::string& metric,
+                                  const std::string& section, std::vector<std::string>& notes);
+
+}  // namespace ss::campaign
