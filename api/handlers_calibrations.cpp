@@ -2,8 +2,8 @@
 // (free parameters, targets, result, history), cancel.
 #include "api/handlers.hpp"
 #include "api/request_checks.hpp"
-#include "orchestrator/calibrate.hpp"
-#include "orchestrator/calibration_spec.hpp"
+#include "orchestrator/calibration/service.hpp"
+#include "orchestrator/calibration/calibration_spec.hpp"
 
 namespace ss::api {
 

@@ -9,7 +9,7 @@
 
 #include "api/handlers.hpp"
 #include "api/request_checks.hpp"
-#include "orchestrator/calibrate.hpp"
+#include "orchestrator/calibration/service.hpp"
 #include "orchestrator/report.hpp"
 
 namespace ss::api {

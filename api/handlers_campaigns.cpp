@@ -4,7 +4,7 @@
 
 #include "api/handlers.hpp"
 #include "api/request_checks.hpp"
-#include "orchestrator/calibrate.hpp"
+#include "orchestrator/calibration/service.hpp"
 #include "orchestrator/campaign_plan.hpp"
 #include "orchestrator/sha256.hpp"
 

@@ -1,4 +1,5 @@
-#include "orchestrator/surrogate_gp.hpp"
+// The Gaussian process and the quadratic response surface (surrogate_gp.hpp).
+#include "orchestrator/calibration/surrogate_gp.hpp"
 
 #include <algorithm>
 #include <cmath>

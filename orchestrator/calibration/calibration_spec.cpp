@@ -1,4 +1,5 @@
-#include "orchestrator/calibration_spec.hpp"
+// Parsing and validation of the calibration file (calibration_spec.hpp).
+#include "orchestrator/calibration/calibration_spec.hpp"
 
 #include <algorithm>
 #include <map>

@@ -1,4 +1,5 @@
-#include "orchestrator/identifiability.hpp"
+// Gauss-Newton covariance and identifiability from the SVD of the weighted Jacobian.
+#include "orchestrator/calibration/identifiability.hpp"
 
 #include <cmath>
 #include <limits>
