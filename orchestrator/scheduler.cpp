@@ -38,6 +38,21 @@ std::string signal_name(int sig) {
   return "signal " + std::to_string(sig) + " (" + std::string(::strsignal(sig)) + ")";
 }
 
+// How a stopped worker accounted for itself. It writes result.json by rename, so the file is
+// either absent or whole: absent when the stop came before its SIGTERM handler was in place
+// (still starting up) or it was killed; whole (status "cancelled", or its finished result).
+std::string stopped_worker_account(const FinishedJob& f) {
+  const std::string how =
+      f.end == FinishedJob::End::exited      ? "exited with code " + std::to_string(f.exit_code)
+      : f.end == FinishedJob::End::signalled ? "ended by " + signal_name(f.signal)
+                                             : "was lost";
+  if (f.result_path.empty() || ::access(f.result_path.c_str(), F_OK) != 0)
+    return "the worker " + how + " before it wrote a result";
+  const auto result = read_result(f.result_path);
+  if (!result) return "the worker " + how + " and left an invalid result.json";
+  return "the worker " + how + " with a " + result->value("status", "?") + " result";
+}
+
 }  // namespace
 
 json CampaignState::to_json() const {
@@ -242,11 +257,13 @@ void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
     }
   }
   if (f.cancelled) {
+    const std::string account = "; " + stopped_worker_account(f);
     if (options_.stop && options_.stop->load()) {
-      retry(campaign_id, f.run_hash, "requeued: the orchestrator was stopped", kAlwaysRequeue);
+      retry(campaign_id, f.run_hash, "requeued: the orchestrator was stopped" + account,
+            kAlwaysRequeue);
     } else {
       // A cancelled campaign: the run is cancelled unless another active campaign wants it.
-      retry(campaign_id, f.run_hash, "cancelled with its campaign", kAlwaysRequeue);
+      retry(campaign_id, f.run_hash, "cancelled with its campaign" + account, kAlwaysRequeue);
     }
     return;
   }
