@@ -59,8 +59,11 @@ std::map<std::string, int> events_per_run(db::Store& store, std::int64_t id,
   return out;
 }
 
+// A missing file is an error of its own: parsing a stream that never opened reports
+// "unexpected end of input", as if the file were empty.
 json read_json_file(const std::string& path) {
   std::ifstream f(path);
+  if (!f) throw std::runtime_error("cannot open " + path);
   return json::parse(f);
 }
 
@@ -327,14 +330,31 @@ TEST(CampaignRun, CancellingACampaignStopsItsWorkers) {
   EXPECT_EQ(status, db::CampaignStatus::cancelled);
   const auto p = store.campaign_progress(id);
   EXPECT_EQ(p.cancelled, p.total);
-  // The two launched workers were stopped by SIGTERM, not left to finish: each wrote a
-  // cancelled result (the worker's own account, independent of the scheduler's bookkeeping).
+  // The two launched workers were stopped by SIGTERM, not left to finish. The protocol: a
+  // worker writes result.json by rename, so there is none or a whole one. A worker stopped
+  // once its SIGTERM handler is in place writes a "cancelled" result; one stopped while still
+  // starting up (the cancel can come right after the launch) ends by the signal and writes
+  // none. The scheduler's reason for the run says which; the file is the worker's own account.
   int stopped = 0;
   for (const auto& link : store.campaign_runs(id)) {
     if (link.attempts == 0) continue;
-    const json r = read_json_file(dir.path + "/work/" + link.run_hash + "/attempt-1/result.json");
-    EXPECT_EQ(r["status"], "cancelled") << link.run_hash;
     ++stopped;
+    const std::string out = dir.path + "/work/" + link.run_hash + "/attempt-1";
+    const std::string reason = store.get_run(link.run_hash)->run.reason;
+    std::cerr << "[   info   ] " << link.run_hash.substr(0, 12) << ": " << reason << "\n";
+    EXPECT_TRUE(reason.starts_with("cancelled with its campaign; the worker ")) << reason;
+    for (const auto& entry : std::filesystem::directory_iterator(out))
+      EXPECT_FALSE(entry.path().filename().string().starts_with("result.json.tmp"))
+          << "a result half written: " << entry.path();
+    if (std::filesystem::exists(out + "/result.json")) {
+      const json r = json::parse(slurp(out + "/result.json"));  // whole, or this throws
+      EXPECT_EQ(r["status"], "cancelled") << link.run_hash;
+      EXPECT_TRUE(reason.ends_with(" with a cancelled result")) << reason;
+      EXPECT_NE(reason.find("exited with code 4"), std::string::npos) << reason;
+    } else {
+      EXPECT_TRUE(reason.ends_with(" before it wrote a result")) << reason;
+      EXPECT_NE(reason.find("ended by signal"), std::string::npos) << reason;
+    }
   }
   EXPECT_EQ(stopped, 2);
 }
