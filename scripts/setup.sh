@@ -11,6 +11,8 @@ pkgs=(build-essential g++ cmake ninja-build pkg-config git ca-certificates
       nodejs chromium
       # tests/fuzz (libFuzzer, sanitizers, OpenMP for clang) and tests/reliability
       clang-14 libclang-rt-14-dev libomp-14-dev wrk sqlite3 iproute2
+      # tests/under_load.sh's (and tests/fresh_root.sh --load's) busy loops
+      stress-ng
       # tests/slurm/run.sh's test cluster
       munge slurmctld slurmd slurm-client)
 missing=()

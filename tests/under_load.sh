@@ -51,7 +51,8 @@ report() {  # name failures runs seconds
 }
 
 run_gtest() {  # SUITE FILTER
-  local bin="$build/tests/$1" log="$logs/$1.$(echo "$2" | tr -c 'A-Za-z0-9._-' '_').log" t0=$SECONDS
+  local bin="$build/tests/$1" log t0=$SECONDS
+  log="$logs/$1.$(echo "$2" | tr -c 'A-Za-z0-9._-' '_').log"
   [ -x "$bin" ] || { echo "under_load: no test binary $bin" >&2; exit 2; }
   "$bin" --gtest_filter="$2" --gtest_repeat="$times" > "$log" 2>&1 || true
   # One "[  FAILED  ] Name (N ms)" line per failed test per iteration (the summary has no time).
