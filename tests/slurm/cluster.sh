@@ -1,7 +1,10 @@
 # A throw-away single-node Slurm cluster on localhost, for tests/slurm/run.sh (sourced).
 # Everything lives under $SLURM_TEST_DIR; nothing in /etc is touched: the daemons and the
 # client commands find the configuration through SLURM_CONF and munge through its socket.
-# Defines slurm_cluster_start and slurm_cluster_stop; needs root (slurmd runs jobs as root here).
+# Defines slurm_cluster_start, slurm_cluster_stop and slurm_cluster_report; needs root (slurmd
+# runs jobs as root here). Nothing depends on name resolution: a bare root (debootstrap minbase)
+# has no /etc/hosts, so neither the machine's name nor "localhost" resolves there. munged gets
+# its origin address, slurmd its node name, the configuration every address.
 
 slurm_cluster_install() {
   local missing=()
@@ -22,9 +25,11 @@ slurm_cluster_start() {
   # munged refuses a key that others can read, and wants its own directories private.
   dd if=/dev/urandom of="$t/munge/munge.key" bs=1024 count=1 status=none
   chmod 400 "$t/munge/munge.key"
-  munged --force --key-file="$t/munge/munge.key" --socket="$t/munge/munge.socket" \
-    --pid-file="$t/munge/munged.pid" --log-file="$t/munge/munged.log" \
-    --seed-file="$t/munge/munged.seed"
+  # --origin: else munged looks up the machine's name (the warning 'Failed to lookup origin').
+  munged --force --origin=127.0.0.1 --key-file="$t/munge/munge.key" \
+    --socket="$t/munge/munge.socket" --pid-file="$t/munge/munged.pid" \
+    --log-file="$t/munge/munged.log" --seed-file="$t/munge/munged.seed" \
+    >"$t/log/munged.out" 2>&1 || { slurm_cluster_failed "munged did not start"; return 1; }
   local cpus; cpus=$(nproc)
   # Two free ports in a row, away from the defaults: neither a real Slurm on the machine nor
   # another run of this test is disturbed.
@@ -77,20 +82,46 @@ NodeName=localhost NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=1000 State=UNKNOWN
 PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP
 CONF
   export SLURM_CONF="$t/slurm.conf"
-  slurmctld -c -i >"$t/log/slurmctld.out" 2>&1
-  slurmd -c >"$t/log/slurmd.out" 2>&1
-  local i
-  for i in $(seq 1 60); do
+  slurmctld -c -i >"$t/log/slurmctld.out" 2>&1 ||
+    { slurm_cluster_failed "slurmctld did not start"; return 1; }
+  # -N: slurmd would otherwise find its node by the machine's name, which is not in slurm.conf.
+  slurmd -c -N localhost >"$t/log/slurmd.out" 2>&1 ||
+    { slurm_cluster_failed "slurmd did not start"; return 1; }
+  # Registration is an event with no notice: ask until the node says idle (it takes about a
+  # second; the daemons' logs say why if it never does).
+  local t0=$SECONDS
+  while [ $((SECONDS - t0)) -lt 30 ]; do
     if timeout 5 sinfo --noheader --nodes=localhost --format=%t 2>/dev/null | grep -qx "idle"; then
-      echo "slurm test: node localhost idle after ${i}x0.5 s ($cpus CPUs, ports $port-$((port + 1)))"
+      echo "slurm test: node localhost idle after $((SECONDS - t0)) s ($cpus CPUs, ports $port-$((port + 1)))"
       return 0
     fi
     sleep 0.5
   done
-  echo "slurm test: the node never became idle" >&2
-  sinfo -N -l >&2 || true
-  tail -20 "$t/log/slurmctld.log" "$t/log/slurmd.log" "$t/munge/munged.log" >&2 || true
+  slurm_cluster_failed "the node never became idle"
   return 1
+}
+
+slurm_cluster_failed() {  # MESSAGE
+  echo "slurm test: $1" >&2
+  slurm_cluster_report
+}
+
+# What the daemons said: the ends of their logs and of their start-up output, and the node's
+# and the queue's state. For a failure's report (stderr).
+slurm_cluster_report() {
+  local t="$SLURM_TEST_DIR" f
+  {
+    echo "---- sinfo -N -l"
+    timeout 10 sinfo -N -l 2>&1 || true
+    echo "---- squeue"
+    timeout 10 squeue --array 2>&1 || true
+    for f in "$t/munge/munged.log" "$t/log/munged.out" "$t/log/slurmctld.log" \
+      "$t/log/slurmctld.out" "$t/log/slurmd.log" "$t/log/slurmd.out"; do
+      [ -s "$f" ] || continue
+      echo "---- ${f#"$t"/} (last 30 lines)"
+      tail -n 30 "$f"
+    done
+  } >&2
 }
 
 slurm_cluster_stop() {

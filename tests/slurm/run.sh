@@ -10,8 +10,13 @@
 #      SIGTERM while tasks are queued (they stay), started again: done, each run once, the same
 #      metrics as the local pool's.
 # SS_SLURM_FULL=1 adds the spreading smoke campaign to check 1 (a few minutes more).
+# Nothing here waits a fixed time for something to happen: each step waits for the event it
+# needs (a line in a file, a state in squeue, a count in the store), within a deadline. On a
+# failure it prints the failing line, then what slurmctld, slurmd, munged, the jobs, the
+# orchestrators and the service said.
 # Usage: bash tests/slurm/run.sh BUILD_DIR   (as root: it installs packages, runs slurmd)
-set -euo pipefail
+set -Eeuo pipefail
+trap 'echo "slurm test: FAILED: line $LINENO: $BASH_COMMAND (exit $?)" >&2' ERR
 build="${1:?usage: tests/slurm/run.sh BUILD_DIR}"
 bin="$(cd "$build" && pwd)/spreadsense"
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -31,9 +36,31 @@ work="$SLURM_TEST_DIR/work"
 mkdir -p "$work"
 orchestrator_pid=""
 serve_pid=""
+# After a failure: the cluster's logs, then the jobs' own output (the newest task folders and
+# Slurm's task-N.out), and the stderr of the orchestrators and of the service.
+report_failure() {
+  echo "slurm test: ---- what the cluster, the jobs and the orchestrators said" >&2
+  slurm_cluster_report
+  local f
+  {
+    for f in $(ls -td "$work"/*/*/attempt-* 2>/dev/null | head -n 4); do
+      for g in status.json stderr.log stdout.log; do
+        [ -s "$f/$g" ] && { echo "---- ${f#"$work"/}/$g (last 10 lines)"; tail -n 10 "$f/$g"; }
+      done
+    done
+    for f in $(ls -t "$work"/*/batches/*/task-*.out 2>/dev/null | head -n 4) \
+      "$work"/*.err "$work"/serve-*.out "$work/r1.json"; do
+      [ -s "$f" ] && { echo "---- ${f#"$work"/} (last 20 lines)"; tail -n 20 "$f"; }
+    done
+  } >&2 || true
+}
 cleanup() {
+  local rc=$?
+  trap - ERR
+  set +e
   [ -n "$serve_pid" ] && kill -9 "$serve_pid" 2>/dev/null || true
   [ -n "$orchestrator_pid" ] && kill -9 "$orchestrator_pid" 2>/dev/null || true
+  if [ "$rc" != 0 ] && [ -d "$work" ]; then report_failure; fi
   slurm_cluster_stop
   if [ "${SS_SLURM_KEEP:-0}" = 1 ]; then
     echo "slurm test: kept $SLURM_TEST_DIR"
@@ -133,15 +160,14 @@ t=$(date +%s.%N)
   --db "$work/cancel.db" --executor slurm --slurm-dir "$work/cancel-shared" --json \
   > "$work/cancel.json" 2> "$work/cancel.err" &
 orchestrator_pid=$!
-running=0
-for _ in $(seq 1 120); do
-  running=$(squeue --noheader --states=RUNNING --format=%i | wc -l)
-  [ "$running" -ge 1 ] && break
-  sleep 0.5
-done
-[ "$running" -ge 1 ] || fail "no task started running"
+# Cancel once a worker is inside its run: its first line ("start") comes after its SIGTERM
+# handler is in place. Squeue's RUNNING alone may come before the worker has even started.
+started_workers() { cat "$work"/cancel-shared/*/attempt-*/stdout.log 2>/dev/null | grep -c '"event":"start"' || true; }
+tw=$SECONDS
+while [ "$(started_workers)" -lt 1 ] && [ $((SECONDS - tw)) -lt 60 ]; do sleep 0.2; done
+[ "$(started_workers)" -ge 1 ] || fail "no worker started within 60 s"
+running=$(squeue --noheader --states=RUNNING --format=%i | wc -l)
 queued=$(jobs_in_queue)
-sleep 2  # the workers are inside their DEM runs now
 "$bin" campaign cancel --db "$work/cancel.db" 1 > /dev/null
 tc=$(date +%s.%N)
 wait "$orchestrator_pid" || true
@@ -193,15 +219,24 @@ echo "== 4. serve --executor slurm: SIGTERM with tasks queued, start again"
 t=$(date +%s.%N)
 serve_args=(serve --db "$work/serve.db" --port 0 --executor slurm --slurm-dir "$work/serve-shared"
             --slurm-throttle 1)
+# Each start has its own output file, made before the service starts: the shell's redirection
+# happens in the started process, so the file may not exist yet when this reads it, and a
+# second start must not read the first one's address.
+serve_starts=0
 start_serve() {
-  "$bin" "${serve_args[@]}" > "$work/serve.out" 2>> "$work/serve.err" &
+  serve_starts=$((serve_starts + 1))
+  local out="$work/serve-$serve_starts.out" t0=$SECONDS
+  : > "$out"
+  "$bin" "${serve_args[@]}" > "$out" 2>> "$work/serve.err" &
   serve_pid=$!
-  for _ in $(seq 1 100); do
-    url=$(sed -n 's|^spreadsense serve: dashboard at \(http://[^/]*\)/$|\1|p' "$work/serve.out")
+  url=""
+  while [ $((SECONDS - t0)) -lt 30 ]; do
+    url=$(sed -n 's|^spreadsense serve: dashboard at \(http://[^/]*\)/$|\1|p' "$out")
     [ -n "$url" ] && return 0
+    kill -0 "$serve_pid" 2>/dev/null || fail "serve exited before it printed its address"
     sleep 0.1
   done
-  fail "serve did not start: $(cat "$work/serve.err")"
+  fail "serve printed no address within 30 s"
 }
 start_serve
 # HTTP by python3's urllib (a dependency already; curl is not installed by scripts/setup.sh).
