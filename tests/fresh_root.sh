@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The fresh-machine check: CI's command on a bare Debian bookworm. Makes a minbase root with
-# debootstrap (once, kept in DIR/base), then for each run copies it, mounts /proc, /sys and
-# /dev, clones the repository's HEAD into /root/spreadsense, and runs `bash .ci/run` there in
-# chroot with CI=true and an otherwise empty environment. The root has no /etc/hosts, the
-# host's name and no package of the project installed: what a new CI runner or user has.
+# debootstrap (once, kept in DIR/base), then for each run copies it, mounts /proc, /sys (with
+# its cgroup file systems) and /dev, clones the repository's HEAD into /root/spreadsense, and
+# runs `bash .ci/run` there in chroot with CI=true and an otherwise empty environment. The
+# root has no /etc/hosts, the host's name and no package of the project installed: what a new
+# CI runner or user has.
 #   tests/fresh_root.sh [--runs N] [--load N] [--keep] [DIR]      (as root; DIR: /var/tmp/ss-fresh-root)
 # --load N runs `stress-ng --cpu N` beside the runs (the issue-18 check: --runs 3 --load 2);
 # --keep leaves the last root in DIR/root-N for a look. Each run's output is DIR/run-N.log.
@@ -20,7 +21,7 @@ while [ $# -gt 0 ]; do
     --runs) runs="$2"; shift 2 ;;
     --load) load="$2"; shift 2 ;;
     --keep) keep=1; shift ;;
-    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
     -*) echo "fresh_root: unknown option $1" >&2; exit 2 ;;
     *) break ;;
   esac
@@ -107,7 +108,8 @@ for i in $(seq 1 "$runs"); do
   cp /etc/resolv.conf "$root/etc/resolv.conf"  # a new machine has its DNS set up
   cp /usr/local/share/ca-certificates/*.crt "$root/usr/local/share/ca-certificates/" 2>/dev/null || true
   mount -t proc proc "$root/proc"
-  mount -t sysfs sysfs "$root/sys"
+  mount --rbind /sys "$root/sys"  # with /sys/fs/cgroup, as a booted machine has (slurmd needs it)
+  mount --make-rslave "$root/sys"
   mount --rbind /dev "$root/dev"
   mount --make-rslave "$root/dev"
   mount --bind "$dir/apt-archives" "$root/var/cache/apt/archives"

@@ -1,8 +1,8 @@
 # A throw-away single-node Slurm cluster on localhost, for tests/slurm/run.sh (sourced).
 # Everything lives under $SLURM_TEST_DIR; nothing in /etc is touched: the daemons and the
 # client commands find the configuration through SLURM_CONF and munge through its socket.
-# Defines slurm_cluster_start, slurm_cluster_stop and slurm_cluster_report; needs root (slurmd
-# runs jobs as root here). Nothing depends on name resolution: a bare root (debootstrap minbase)
+# Defines slurm_cluster_start, slurm_cluster_stop and slurm_cluster_report (what the daemons
+# said, for the caller's failure report); needs root (slurmd runs jobs as root here). Nothing depends on name resolution: a bare root (debootstrap minbase)
 # has no /etc/hosts, so neither the machine's name nor "localhost" resolves there. munged gets
 # its origin address, slurmd its node name, the configuration every address.
 
@@ -82,6 +82,10 @@ NodeName=localhost NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=1000 State=UNKNOWN
 PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP
 CONF
   export SLURM_CONF="$t/slurm.conf"
+  # slurmd (22.05) sets up its cgroup plugin even with proctrack/linuxproc and task/none, and
+  # stops without a cgroup file system: a chroot must have /sys mounted with its submounts.
+  mountpoint -q /sys/fs/cgroup ||
+    { slurm_cluster_failed "no cgroup file system at /sys/fs/cgroup, which slurmd needs"; return 1; }
   slurmctld -c -i >"$t/log/slurmctld.out" 2>&1 ||
     { slurm_cluster_failed "slurmctld did not start"; return 1; }
   # -N: slurmd would otherwise find its node by the machine's name, which is not in slurm.conf.
@@ -102,8 +106,7 @@ CONF
 }
 
 slurm_cluster_failed() {  # MESSAGE
-  echo "slurm test: $1" >&2
-  slurm_cluster_report
+  echo "slurm test: $1 (the daemons' logs follow in the failure report)" >&2
 }
 
 # What the daemons said: the ends of their logs and of their start-up output, and the node's

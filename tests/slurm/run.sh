@@ -16,7 +16,7 @@
 # orchestrators and the service said.
 # Usage: bash tests/slurm/run.sh BUILD_DIR   (as root: it installs packages, runs slurmd)
 set -Eeuo pipefail
-trap 'echo "slurm test: FAILED: line $LINENO: $BASH_COMMAND (exit $?)" >&2' ERR
+trap 'echo "slurm test: FAILED: ${BASH_SOURCE[0]##*/}:$LINENO: $BASH_COMMAND (exit $?)" >&2' ERR
 build="${1:?usage: tests/slurm/run.sh BUILD_DIR}"
 bin="$(cd "$build" && pwd)/spreadsense"
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
