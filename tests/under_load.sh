@@ -71,12 +71,13 @@ run_ctest() {  # NAME ('' = the whole suite)
   local args=(--test-dir "$build" --output-on-failure -j"$(nproc)")
   [ -n "$name" ] && args+=(-R "^${name}\$")
   for i in $(seq 1 "$times"); do
-    local log="$logs/$label.$i.log"
+    local log="$logs/$label.$i.log" t1=$SECONDS
     if ctest "${args[@]}" > "$log" 2>&1 && ! grep -q 'No tests were found' "$log"; then
       rm -f "$log"
+      echo "under_load:   $label run $i passed ($((SECONDS - t1)) s)"
     else
       failures=$((failures + 1))
-      echo "under_load:   $label run $i failed: $log"
+      echo "under_load:   $label run $i FAILED ($((SECONDS - t1)) s): $log"
     fi
   done
   report "$label" "$failures" "$times" "$((SECONDS - t0))"
