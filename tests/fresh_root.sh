@@ -106,7 +106,10 @@ for i in $(seq 1 "$runs"); do
   rm -rf "$root"
   cp -a "$dir/base" "$root"
   cp /etc/resolv.conf "$root/etc/resolv.conf"  # a new machine has its DNS set up
-  cp /usr/local/share/ca-certificates/*.crt "$root/usr/local/share/ca-certificates/" 2>/dev/null || true
+  mkdir -p "$root/usr/local/share/ca-certificates"  # minbase has no such folder
+  for crt in /usr/local/share/ca-certificates/*.crt; do
+    [ -f "$crt" ] && cp "$crt" "$root/usr/local/share/ca-certificates/"
+  done
   mount -t proc proc "$root/proc"
   mount --rbind /sys "$root/sys"  # with /sys/fs/cgroup, as a booted machine has (slurmd needs it)
   mount --make-rslave "$root/sys"
