@@ -6,11 +6,13 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -41,8 +43,9 @@ std::int64_t create(db::Store& store, const CampaignPlan& plan) {
 }
 
 db::CampaignStatus run_local(db::Store& store, std::int64_t id, const CampaignPlan& plan,
-                             const std::string& work_dir, std::size_t workers = 2) {
-  LocalExecutor executor({SS_BINARY, work_dir, workers, 1, 2.0});
+                             const std::string& work_dir, std::size_t workers = 2,
+                             const std::string& worker_binary = SS_BINARY) {
+  LocalExecutor executor({worker_binary, work_dir, workers, 1, 2.0});
   SchedulerOptions options;
   options.max_attempts = plan.spec.limits.max_attempts;
   options.run_timeout_s = plan.spec.limits.run_timeout_s;
@@ -357,6 +360,36 @@ TEST(CampaignRun, CancellingACampaignStopsItsWorkers) {
     }
   }
   EXPECT_EQ(stopped, 2);
+}
+
+// The other side of the protocol, made certain: a worker that never gets to install its SIGTERM
+// handler (a real one still starting up) ends by the signal, leaves no result.json, and the
+// scheduler's reason says so.
+TEST(CampaignRun, AWorkerStoppedBeforeItCanAnswerLeavesNoResultAndTheReasonSaysSo) {
+  TempDir dir;
+  const std::string db_path = dir.path + "/c.db", silent = dir.path + "/silent-worker";
+  write_file(silent, "#!/bin/sh\nexec sleep 60\n");  // default SIGTERM action, no result
+  ASSERT_EQ(::chmod(silent.c_str(), 0755), 0);
+  db::Store store(db_path);
+  const auto plan = load_campaign(pull_off_campaign("silent", {0.5}));
+  ASSERT_EQ(plan.runs.size(), 2u);
+  const auto id = create(store, plan);
+  std::thread orchestrator([&] {
+    db::Store own(db_path);
+    run_local(own, id, plan, dir.path + "/work", 2, silent);
+  });
+  for (int i = 0; i < 500 && store.campaign_progress(id).running < 2; ++i)
+    std::this_thread::sleep_for(10ms);
+  EXPECT_EQ(store.cancel_campaign(id), 0);  // both running, none queued
+  orchestrator.join();
+  for (const auto& run : plan.runs) {
+    const std::string reason = store.get_run(run.hash)->run.reason;
+    EXPECT_EQ(reason, "cancelled with its campaign; the worker ended by signal " +
+                          std::to_string(SIGTERM) + " (" + ::strsignal(SIGTERM) +
+                          ") before it wrote a result");
+    EXPECT_FALSE(
+        std::filesystem::exists(dir.path + "/work/" + run.hash + "/attempt-1/result.json"));
+  }
 }
 
 TEST(CampaignRun, CancellingOneRunStopsOnlyItsWorker) {
