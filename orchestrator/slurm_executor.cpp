@@ -300,12 +300,13 @@ started=$(date +%s.%N)
 "$worker" worker --job "$root/$hash/job.json" --out "$out" --threads "$threads" \
   >"$out/stdout.log" 2>"$out/stderr.log" &
 pid=$!
-# scancel and the time limit send SIGTERM: pass it on and stay to write the status file.
-trap 'kill -TERM "$pid" 2>/dev/null' TERM INT
-while :; do
-  wait "$pid"; rc=$?
-  kill -0 "$pid" 2>/dev/null || break
-done
+# scancel and the time limit send SIGTERM to every process of the job, the worker included (it
+# stops at its next step and writes its result); this script only has to outlive it to write
+# the status file. It ignores the signals (from here: the worker keeps the default action)
+# rather than trapping them: a wait interrupted by a trap lost the worker's exit status when
+# the worker ended while the trap ran (bash 5.2 then reports 143 or -1, not the worker's 4).
+trap '' TERM INT
+wait "$pid"; rc=$?
 ended=$(date +%s.%N)
 printf '{"exit_code":%d,"started_s":%s,"ended_s":%s,"slurm_job_id":%d,"array_job_id":%d,"array_task_id":%d}\n' \
   "$rc" "$started" "$ended" "${SLURM_JOB_ID:-0}" "${SLURM_ARRAY_JOB_ID:-0}" "$task" \
