@@ -337,10 +337,14 @@ json linear_calibration(const std::string& name) {
 }
 
 // A packing scene (a couple of seconds a run): slow enough to be caught running.
+// A DEM calibration whose runs take about a second of CPU each (150 particles; the preset's
+// 400 took 2.3 s, and under load the tests that wait for several of them ran out of time).
 json packing_calibration(const std::string& name, int seed, int max_evaluations) {
   return {
       {"name", name},
-      {"base", {{"preset", "packing"}, {"overrides", {{"seed", seed}, {"settle_time_s", 0.004}}}}},
+      {"base",
+       {{"preset", "packing"},
+        {"overrides", {{"seed", seed}, {"settle_time_s", 0.004}, {"particles", 150}}}}},
       {"free", {{{"param", "restitution"}, {"contact", "po/po"}, {"bounds", {0.2, 0.9}}}}},
       {"targets", {{{"metric", "packing_fraction"}, {"value", 0.5}, {"sigma", 0.01}}}},
       {"method",
@@ -1507,7 +1511,9 @@ TEST_F(ApiTest, CampaignsAndCalibrationsTakeTurnsOnTheStore) {
   const int port = server.port();
   const json packing = {
       {"name", "first"},
-      {"base", {{"preset", "packing"}, {"overrides", {{"seed", 31}, {"settle_time_s", 0.004}}}}},
+      {"base",
+       {{"preset", "packing"},
+        {"overrides", {{"seed", 31}, {"settle_time_s", 0.004}, {"particles", 150}}}}},
       {"factors", {{{"param", "restitution"}, {"contact", "po/po"}, {"levels", {0.3, 0.4}}}}},
       {"design", {{"type", "oat"}}},
       {"limits", {{"run_timeout_s", 300}}}};
@@ -1525,11 +1531,12 @@ TEST_F(ApiTest, CampaignsAndCalibrationsTakeTurnsOnTheStore) {
     EXPECT_EQ(waiting["status"], "queued") << waiting.dump();
     EXPECT_EQ(waiting["evaluations"], 0);
   }
-  const json done = wait_for_calibration(port, cid, {"done", "failed", "cancelled"});
-  EXPECT_EQ(done["status"], "done") << done.dump();
+  // The campaign ends first (the calibration waits for it), so each wait gets its own time.
   const json first = wait_for_campaign(port, aid, {"done", "failed"});
   EXPECT_EQ(first["status"], "done");
   EXPECT_EQ(first["done"], first["total"]);
+  const json done = wait_for_calibration(port, cid, {"done", "failed", "cancelled"});
+  EXPECT_EQ(done["status"], "done") << done.dump();
   // The calibration's first run started after the campaign's last run ended.
   const auto events = [&] {
     ss::db::Connection conn(db());
