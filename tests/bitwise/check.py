@@ -185,33 +185,51 @@ def relax_scene(overrides, threads):
 # ---- driver ------------------------------------------------------------------------------------
 
 def produce(exe, root, selected, cache):
-    """Runs the selected cases with exe under root; artefacts are kept in root/<case>/artefacts/."""
+    """Runs the selected cases with exe; artefacts are kept in root/<case>/artefacts/.
+
+    With cache, complete artefacts are reused, and new ones are run in a folder of this process
+    and renamed into place, so that checks running at once can share one base cache."""
     result = {}
+    scratch = os.path.join(root, ".run-%d" % os.getpid()) if cache else root
     for name, fn in selected:
         adir = os.path.join(root, name, "artefacts")
         if cache and os.path.isfile(os.path.join(adir, ".complete")):
-            arts = {}
-            for f in sorted(os.listdir(adir)):
-                if f != ".complete":
-                    with open(os.path.join(adir, f), encoding="latin-1") as fh:
-                        arts[f] = fh.read()
-            result[name] = arts
+            result[name] = read_artefacts(adir)
             print("  %-28s cached" % name, flush=True)
             continue
-        arts, wall, err = fn(exe, os.path.join(root, name))
-        shutil.rmtree(adir, ignore_errors=True)
-        os.makedirs(adir)
+        arts, wall, err = fn(exe, os.path.join(scratch, name))
+        tmp = os.path.join(scratch, name + ".artefacts")
+        shutil.rmtree(tmp, ignore_errors=True)
+        os.makedirs(tmp)
         for f, text in arts.items():
-            with open(os.path.join(adir, f), "w", encoding="latin-1") as fh:
+            with open(os.path.join(tmp, f), "w", encoding="latin-1") as fh:
                 fh.write(text)
-        open(os.path.join(adir, ".complete"), "w").close()
+        open(os.path.join(tmp, ".complete"), "w").close()
+        os.makedirs(os.path.join(root, name), exist_ok=True)
+        if not cache:
+            shutil.rmtree(adir, ignore_errors=True)
+        try:
+            os.rename(tmp, adir)
+        except OSError:  # another check cached it first: the same binary gives the same bytes
+            pass
         result[name] = arts
         bad = [k for k in arts if k.endswith("exit") and arts[k].strip() not in ("0",)]
         print("  %-28s %6.1f s%s" % (name, wall, ("  (exit " + ", ".join(arts[k].strip() for k in bad) + ")") if bad else ""),
               flush=True)
         if bad and err.strip():
             print("    stderr: " + err.strip().splitlines()[-1][:300], flush=True)
+    if cache:
+        shutil.rmtree(scratch, ignore_errors=True)
     return result
+
+
+def read_artefacts(adir):
+    arts = {}
+    for f in sorted(os.listdir(adir)):
+        if f != ".complete":
+            with open(os.path.join(adir, f), encoding="latin-1") as fh:
+                arts[f] = fh.read()
+    return arts
 
 
 def first_difference(a, b):
