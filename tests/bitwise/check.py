@@ -48,7 +48,13 @@ def canonical(text):
     return json.dumps(strip(json.loads(text)), sort_keys=True, indent=1) + "\n"
 
 
+# Threads sleep rather than spin at barriers: on a loaded machine a spinning team member
+# starves its partner. This changes timing only, never results.
+ENV = dict(os.environ, OMP_WAIT_POLICY="passive")
+
+
 def run(cmd, cwd=None, env=None):
+    env = env or ENV
     t0 = time.time()
     p = subprocess.run(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     return p.returncode, p.stdout, p.stderr, time.time() - t0
