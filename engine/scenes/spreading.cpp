@@ -27,7 +27,6 @@
 #include "engine/analysis/segregation.hpp"
 #include "engine/contact_law.hpp"
 #include "engine/generation.hpp"
-#include "engine/scenes/common_presets.hpp"
 #include "engine/scenes/packing_state.hpp"
 #include "engine/vtk_writer.hpp"
 
@@ -38,8 +37,6 @@ using analysis::ParticleView;
 
 constexpr double kPlateThickness = 1e-3;  // thicker than any overlap; costs nothing
 constexpr double kWallSpanY = 1.0;        // walls span the periodic width with room to spare
-constexpr double kD43Box = 500e-6;        // metrics.md segregation boxes
-constexpr double kBedMargin = 50e-6, kBedBox = 100e-6;  // metrics.md bed region
 // Single-core throughput of this scene on the development machine, in bound particle-steps
 // (estimate()'s upper bound) per second of one core: spreading-smoke 1.77e7 and
 // spreading-quick 1.58e7 (medians of 6 and 3 runs) with the batched kernel (a forecast for
@@ -66,60 +63,6 @@ ParticleView view_of(const ParticleStore& p) {
 }
 
 
-
-// Scene keys of the powder distribution, in um inside the SizeDistribution: errors from it name
-// "powder.D10"; map them to the scene's key names.
-std::string powder_field(const std::string& f) {
-  for (const char* k : {"D10", "D50", "D90", "d_min", "d_max"})
-    if (f == std::string("powder.") + k) return f + "_um";
-  if (f.rfind("powder.classes[", 0) == 0) {
-    const auto close = f.find(']');
-    const std::string head = f.substr(0, close + 1), tail = f.substr(close + 1);
-    return head + (tail == ".diameter" ? "[0]" : tail == ".fraction" ? "[1]" : tail);
-  }
-  return f;
-}
-
-SizeDistribution parse_powder(ObjectReader& pw, double& porosity) {
-  porosity = pw.number_excl("porosity", 0.26, false, 1.0, true);
-  try {
-    if (pw.has("classes")) {
-      const json& cl = pw.raw("classes");
-      if (!cl.is_array() || cl.empty())
-        throw InputError(pw.path_of("classes"),
-                         "must be a non-empty array of [diameter_um, volume_fraction] pairs");
-      const double lo = pw.number_or("d_min_um", 0.0, 0.0, 1e5);
-      const double hi = pw.number_or("d_max_um", 1e5, 0.0, 1e5);
-      std::vector<SizeClass> classes;
-      for (size_t k = 0; k < cl.size(); ++k) {
-        const std::string at = pw.path_of("classes") + "[" + std::to_string(k) + "]";
-        if (!cl[k].is_array() || cl[k].size() != 2)
-          throw InputError(at, "must be a pair [diameter_um, volume_fraction]");
-        const double d = check_number(cl[k][0], at + "[0]", 1e-3, 1e5);
-        const double f = check_number(cl[k][1], at + "[1]", 0.0, 1e12);
-        // d_min_um / d_max_um truncate a table by dropping the classes outside them.
-        if (d >= lo && d <= hi) classes.push_back({d, f});
-      }
-      if (classes.empty())
-        throw InputError(pw.path_of("classes"), "no class lies within [d_min_um, d_max_um]");
-      pw.finish();
-      return SizeDistribution::from_volume_table(classes, "powder");
-    }
-    const double d10 = pw.number_excl("D10_um", 0, true, 1e5, false);
-    const double d50 = pw.number_excl("D50_um", 0, true, 1e5, false);
-    const double d90 = pw.number_excl("D90_um", 0, true, 1e5, false);
-    // Truncation is required: without d_min the smallest particle (hence dt) is unbounded.
-    const double lo = pw.number_excl("d_min_um", 0, true, 1e5, false);
-    const double hi = pw.number_excl("d_max_um", 0, true, 1e5, false);
-    pw.finish();
-    return SizeDistribution::from_volume_quantiles(d10, d50, d90, lo, hi, "powder");
-  } catch (const InputError& e) {
-    const std::string f = powder_field(e.field());
-    if (f == e.field()) throw;
-    const std::string what = e.what();
-    throw InputError(f, what.substr(std::min(what.size(), e.field().size() + 2)));
-  }
-}
 
 }  // namespace
 
@@ -595,185 +538,12 @@ Result SpreadingScene::run(const RunOptions& opts) {
 
 std::unique_ptr<Scene> parse_spreading(ObjectReader& r) {
   CommonScene c = parse_common(r, 9.81);
-  SpreadingParams P;
-  auto pos = [&](const char* key, double scale, double hi) {
-    return r.number_excl(key, 0, true, hi, false) * scale;
-  };
-  P.supply_length = pos("supply_length_mm", 1e-3, 1e3);
-  P.spreading_length = pos("spreading_length_mm", 1e-3, 1e3);
-  P.width = pos("width_um", 1e-6, 1e6);
-  P.blade_speed = pos("blade_speed_mm_s", 1e-3, 1e5);
-  P.blind_length = r.number("blind_length_mm", 0.0, 1e3) * 1e-3;
-  P.analysis_length = pos("analysis_length_mm", 1e-3, 1e3);
-  P.supply_height = pos("supply_height_um", 1e-6, 1e6);
-  P.spreading_height = pos("spreading_height_um", 1e-6, 1e6);
-  P.blade_thickness = pos("blade_thickness_um", 1e-6, 1e6);
-  P.generation_gap = r.number_or("generation_gap_um", 5.0, 0.0, 1e6) * 1e-6;
-  P.rest_time = r.number("rest_time_ms", 0.0, 1e5) * 1e-3;
-  if (r.has("rest_ke_threshold_J"))
-    P.rest_ke_threshold = r.number_excl("rest_ke_threshold_J", 0, true, 1.0, false);
-  P.settle_time = r.number("settle_time_ms", 0.0, 1e5) * 1e-3;
-  if (r.has("record")) {
-    const json& rec = r.raw("record");
-    if (!rec.is_array())
-      throw InputError(
-          r.path_of("record"),
-          "must be an array of \"bed\", \"segregation\", \"heap\", \"flow\", \"blade_force\"");
-    P.record_bed = P.record_segregation = P.record_heap = P.record_flow = P.record_blade_force =
-        false;
-    for (size_t k = 0; k < rec.size(); ++k) {
-      const std::string s = rec[k].is_string() ? rec[k].get<std::string>() : "";
-      bool* flag = s == "bed"           ? &P.record_bed
-                   : s == "segregation" ? &P.record_segregation
-                   : s == "heap"        ? &P.record_heap
-                   : s == "flow"        ? &P.record_flow
-                   : s == "blade_force" ? &P.record_blade_force
-                                        : nullptr;
-      if (!flag)
-        throw InputError(
-            r.path_of("record") + "[" + std::to_string(k) + "]",
-            "must be one of \"bed\", \"segregation\", \"heap\", \"flow\", \"blade_force\"");
-      *flag = true;
-    }
-  }
-  P.heap_samples = static_cast<int>(r.integer_or("heap_samples", 6, 1, 1000));
-  if (r.has("heap_sample_range")) {
-    const auto v = r.numbers("heap_sample_range", 2, 2, 0.0, 1.0);
-    if (v[1] < v[0])
-      throw InputError(r.path_of("heap_sample_range"), "must be [from, to] with from <= to");
-    P.heap_from = v[0], P.heap_to = v[1];
-  }
-  P.small_large_samples = static_cast<int>(r.integer_or("heap_small_large_samples", 30, 1, 10000));
-  P.flow_snapshot_fraction = r.number_or("flow_snapshot_fraction", 0.5, 0.0, 1.0);
-  P.blade_force_points = static_cast<int>(r.integer_or("blade_force_points", 400, 1, 1000000));
-  P.removal_interval = r.integer_or("removal_interval_steps", 200, 1, 1000000);
-  if (r.has("vtk_snapshots_ms")) {
-    P.vtk_times = r.numbers("vtk_snapshots_ms", 0, 1000, 0.0, 1e5);
-    for (size_t k = 1; k < P.vtk_times.size(); ++k)
-      if (!(P.vtk_times[k] > P.vtk_times[k - 1]))
-        throw InputError(r.path_of("vtk_snapshots_ms") + "[" + std::to_string(k) + "]",
-                         "snapshot times must increase strictly, got " +
-                             format_number(P.vtk_times[k]) + " after " +
-                             format_number(P.vtk_times[k - 1]));
-    for (double& t : P.vtk_times) t *= 1e-3;
-  }
-  double porosity = 0.5;
+  SpreadingParams P = read_spreading_keys(r);
   ObjectReader pw = r.object("powder");
-  SizeDistribution powder = parse_powder(pw, porosity);
+  SizeDistribution powder = read_powder(pw, P.porosity);
   r.finish();
-  P.porosity = porosity;
-  P.d_min = powder.min_diameter() * 1e-6;
-  P.d_max = powder.max_diameter() * 1e-6;
-
-  // Cross-field checks: geometry that the analysis or the periodic box cannot use.
-  if (P.blind_length + P.analysis_length > P.spreading_length * (1 + 1e-9))
-    throw InputError("analysis_length_mm",
-                     "blind_length_mm + analysis_length_mm (" +
-                         format_number((P.blind_length + P.analysis_length) * 1e3) +
-                         ") must not exceed spreading_length_mm (" +
-                         format_number(P.spreading_length * 1e3) + ")");
-  if (!(P.width > 2.0 * P.d_max))
-    throw InputError("width_um", "must exceed twice the largest diameter (d_max " +
-                                     format_number(P.d_max * 1e6) + " um), got " +
-                                     format_number(P.width * 1e6));
-  if (P.record_bed) {
-    if (P.width - 2 * kBedMargin < kBedBox * (1 - 1e-9))
-      throw InputError("width_um",
-                       "must be >= 200 um for the bed metrics (50 um margins and one "
-                       "100 um box); got " +
-                           format_number(P.width * 1e6));
-    if (P.analysis_length < kBedBox * (1 - 1e-9))
-      throw InputError("analysis_length_mm", "must be >= 0.1 (one 100 um box) for the bed metrics");
-  }
-  const double mean_v = powder.mean_particle_volume() * 1e-18;
-  const double n = (1.0 - P.porosity) * P.supply_length * P.width * P.supply_height / mean_v;
-  if (!(n >= 1.0))
-    throw InputError("powder.porosity", "the supply box holds no particle at this porosity (" +
-                                            format_number(n) + " expected)");
-  if (n > 5e7)
-    throw InputError("supply_length_mm", "the supply would hold " + format_number(n) +
-                                             " particles, above the 5e7 the engine accepts");
-  P.particles = std::llround(n);
+  derive_and_check(P, powder);
   return std::make_unique<SpreadingScene>(std::move(c), std::move(P), std::move(powder));
-}
-
-// Fidelity levels, every knob written out. Between levels only the fidelity knobs of
-// spreading-scene.md change (lengths, width, truncation, modulus, dt fraction, rest and settle),
-// plus the heap-sampling range that a short plate needs; gap, heights, blade, powder D-values,
-// contacts and blade speed stay those of the reference.
-json preset_spreading(const std::string& name) {
-  json j = reference_common("spreading", 9.81);
-  j["supply_length_mm"] = 15.0;
-  j["spreading_length_mm"] = 15.0;
-  j["width_um"] = 500.0;
-  j["blade_speed_mm_s"] = 50.0;
-  j["blind_length_mm"] = 4.0;
-  j["analysis_length_mm"] = 9.0;
-  j["supply_height_um"] = 90.0;
-  j["spreading_height_um"] = 60.0;
-  j["blade_thickness_um"] = 100.0;
-  j["generation_gap_um"] = 5.0;
-  j["powder"] = {{"D10_um", 10.0},  {"D50_um", 18.0},   {"D90_um", 32.0},
-                 {"d_min_um", 5.0}, {"d_max_um", 70.0}, {"porosity", 0.5}};
-  j["rest_time_ms"] = 300.0;
-  j["settle_time_ms"] = 100.0;
-  j["record"] = {"bed", "segregation", "heap", "flow", "blade_force"};
-  j["heap_samples"] = 6;
-  j["heap_sample_range"] = {0.0, 0.84};
-  j["heap_small_large_samples"] = 30;
-  j["flow_snapshot_fraction"] = 0.5;
-  j["blade_force_points"] = 400;
-  j["removal_interval_steps"] = 200;
-  auto level = [&](double L_supply, double L_spread, double blind, double analysis_len,
-                   double width, double d_min, double E, double dt_fraction, double rest_ms,
-                   double settle_ms) {
-    j["supply_length_mm"] = L_supply;
-    j["spreading_length_mm"] = L_spread;
-    j["blind_length_mm"] = blind;
-    j["analysis_length_mm"] = analysis_len;
-    j["width_um"] = width;
-    j["powder"]["d_min_um"] = d_min;
-    j["material"]["E_Pa"] = E;  // surface energy scales with (E / 2e8)^(2/5)
-    j["dt_fraction"] = dt_fraction;
-    j["rest_time_ms"] = rest_ms;
-    j["settle_time_ms"] = settle_ms;
-  };
-  // Short plates (up to about 1 mm): fewer samples, and the heap (about 0.3 mm long) must still
-  // end on the plate.
-  auto short_plate = [&](double d_max) {
-    j["powder"]["d_max_um"] = d_max;
-    j["heap_samples"] = 4;
-    j["heap_sample_range"] = {0.0, 0.4};
-    j["heap_small_large_samples"] = 10;
-    j["blade_force_points"] = 100;
-  };
-  if (name == "spreading-smoke") {
-    // CI: seconds. Large, few particles, a soft modulus and the shortest rest that covers the
-    // release; four recoating-angle samples.
-    level(0.6, 0.6, 0.15, 0.4, 200.0, 15.0, 2e6, 0.2, 6.0, 3.0);
-    short_plate(40.0);
-  } else if (name == "spreading-quick") {
-    // From the fidelity study (experiments/accuracy, README "Accuracy against time"): per knob
-    // the cheapest setting whose metrics stay within 2 replicate spreads of the finest one
-    // measured, with the overlap criterion of physics.md (< 0.01) met: E 2e7 (2e6 broke the
-    // criterion, 0.024, and changed the OAT conclusions), dt 0.3, a 0.9 mm supply (0.6 moved
-    // D43), d_min 12 um (15 moved RA_attack), the smoke plate, width, d_max, rest and settle.
-    level(0.9, 0.6, 0.15, 0.4, 200.0, 12.0, 2e7, 0.3, 6.0, 3.0);
-    short_plate(40.0);
-  } else if (name == "spreading-standard") {
-    // Every knob at the finest setting the fidelity study's ladder measured (README "Accuracy
-    // against time"), so that a campaign here is the study's finest affordable level: width
-    // 300 um, supply and plate 0.9 mm, d_min 12 um, d_max 50 um, rest 10 ms, settle 6 ms; and
-    // E 6e7 with dt 0.2 instead of the ladder's 2e8 and 0.05, both within 2 spreads of those at
-    // a sixth of their cost, with the overlap criterion met with margin (0.0059 at 6e7 against
-    // 0.0081 at 2e7). The previous standard (3 mm supply and plate, d_min 10, d_max 60, E 2e7,
-    // dt 0.3; 26 CPU-min a run) went unstable in 1 of 2 runs (overlap 0.05).
-    level(0.9, 0.9, 0.15, 0.4, 300.0, 12.0, 6e7, 0.2, 10.0, 6.0);
-    short_plate(50.0);
-  } else if (name != "spreading-paper") {
-    throw InputError("preset", "unknown spreading preset \"" + name + "\"");
-  }
-  return j;
 }
 
 }  // namespace ss
