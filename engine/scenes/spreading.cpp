@@ -26,7 +26,7 @@
 #include "engine/analysis/heap_metrics.hpp"
 #include "engine/analysis/segregation.hpp"
 #include "engine/contact_law.hpp"
-#include "engine/generation.hpp"
+#include "engine/scenes/spreading/setup.hpp"
 #include "engine/scenes/packing_state.hpp"
 #include "engine/vtk_writer.hpp"
 
@@ -35,8 +35,6 @@ namespace {
 
 using analysis::ParticleView;
 
-constexpr double kPlateThickness = 1e-3;  // thicker than any overlap; costs nothing
-constexpr double kWallSpanY = 1.0;        // walls span the periodic width with room to spare
 // Single-core throughput of this scene on the development machine, in bound particle-steps
 // (estimate()'s upper bound) per second of one core: spreading-smoke 1.77e7 and
 // spreading-quick 1.58e7 (medians of 6 and 3 runs) with the batched kernel (a forecast for
@@ -104,26 +102,16 @@ double SpreadingScene::estimated_particle_steps() const {
 json SpreadingScene::analyze_state(const std::vector<double>& x, const std::vector<double>& y,
                                    const std::vector<double>& z, const std::vector<double>& r) const {
   const SpreadingParams& P = p_;
-  Rng rng(c_.seed);  // the same draw as run()'s generation
-  std::vector<double> radii = powder_.sample(rng, static_cast<size_t>(P.particles));
-  for (double& v : radii) v *= 0.5e-6;
-  std::sort(radii.begin(), radii.end(), std::greater<>());  // run()'s order: the same sums
-  const double d43_powder = analysis::d43_of_radii(radii);
+  const double d43_powder = analysis::d43_of_radii(draw_supply_radii(P, powder_, c_.seed));
   std::vector<double> bx, by, bz, br;
   for (size_t i = 0; i < x.size(); ++i) {
-    if (x[i] < 0 || x[i] > P.spreading_length || z[i] < 0) continue;
+    if (!over_building_plate(P, x[i], z[i])) continue;
     // Periodic in y: bring every centre into [0, W).
     bx.push_back(x[i]), by.push_back(y[i] - P.width * std::floor(y[i] / P.width));
     bz.push_back(z[i]), br.push_back(r[i]);
   }
   const analysis::ParticleView v{bx.data(), by.data(), bz.data(), br.data(), bx.size()};
-  analysis::BedRegion reg;
-  reg.x0 = P.blind_length;
-  reg.x1 = P.blind_length + P.analysis_length;
-  reg.width = P.width;
-  reg.margin = kBedMargin;
-  reg.box = kBedBox;
-  json m = analysis::compute_bed_metrics(v, reg).to_json();
+  json m = analysis::compute_bed_metrics(v, bed_region(P)).to_json();
   m.update(analysis::compute_d43_profile(v, 0.0, P.spreading_length, kD43Box, d43_powder).to_json());
   m["particles_in_state"] = x.size();
   m["particles_deposited"] = bx.size();
@@ -135,65 +123,12 @@ Result SpreadingScene::run(const RunOptions& opts) {
   const SpreadingParams& P = p_;
   const double H = P.spreading_height, W = P.width;
 
-  // Generation: largest first in the supply box, raised above the feeding plate; the box grows
-  // upward when random sequential addition cannot reach the porosity.
-  Rng rng(c_.seed);
-  std::vector<double> radii = powder_.sample(rng, static_cast<size_t>(P.particles));
-  for (double& r : radii) r *= 0.5e-6;
-  std::sort(radii.begin(), radii.end(), std::greater<>());
-  PlacementRegion region;
-  region.lo = {-P.supply_length, 0.0, H + P.generation_gap};
-  region.hi = {0.0, W, H + P.generation_gap + P.supply_height};
-  region.periodic = {false, true, false};
-  region.grow_z = true;
-  const std::vector<Vec3> pos = place_without_overlap(radii, region, rng);
-  double gen_top = region.lo.z, solid = 0;
-  for (size_t i = 0; i < radii.size(); ++i) {
-    gen_top = std::max(gen_top, pos[i].z + radii[i]);
-    solid += 4.0 / 3.0 * std::numbers::pi * radii[i] * radii[i] * radii[i];
-  }
-  const double r_max = radii.front(), r_min = radii.back(), d_max = 2.0 * r_max;
-  std::vector<double> diam(radii.size());
-  for (size_t i = 0; i < radii.size(); ++i) diam[i] = 2.0 * radii[i];
-  const double D10 = volume_quantile_of_sample(diam, 0.1),
-               D50 = volume_quantile_of_sample(diam, 0.5),
-               D90 = volume_quantile_of_sample(diam, 0.9);
-  const double d43_powder = analysis::d43_of_radii(radii);
-  const size_t generated = radii.size();
-
-  SystemConfig cfg = make_config(c_, opts.threads);
-  cfg.domain.periodic = {false, true, false};
-  cfg.domain.lo = {0, 0, 0};
-  cfg.domain.hi = {0, W, 0};
-  System sys(cfg);
-  for (size_t i = 0; i < radii.size(); ++i)
-    sys.add_particle(radii[i], pos[i], {}, {}, static_cast<int64_t>(i + 1));
-  // Feeding plate reaches behind the supply so the blade starts over it; the building plate's
-  // top is the step lower.
-  BoxWall feed;
-  feed.name = "feeding_plate";
-  feed.type = ContactType::PoPl;
-  feed.lo = {-(P.supply_length + P.blade_thickness + 1e-3), -kWallSpanY, -kPlateThickness};
-  feed.hi = {0.0, kWallSpanY, H};
-  sys.add_wall(feed);
-  BoxWall build;
-  build.name = "building_plate";
-  build.type = ContactType::PoPl;
-  build.lo = {0.0, -kWallSpanY, -kPlateThickness};
-  build.hi = {P.spreading_length, kWallSpanY, 0.0};
-  sys.add_wall(build);
-  // The blade is placed and switched on when spreading begins: an idle wall costs nothing.
-  BoxWall blade;
-  blade.name = "blade";
-  blade.type = ContactType::PoBl;
-  blade.lo = {feed.lo.x, -kWallSpanY, H};
-  blade.hi = {feed.lo.x + P.blade_thickness, kWallSpanY, H + std::max(5e-3, 20.0 * (gen_top - H))};
-  blade.active = false;
-  const size_t blade_w = sys.add_wall(blade);
-  // Replicates from the same initial state: same positions, a tiny seeded velocity nudge.
-  perturb_velocities(sys, c_.seed, c_.replicate, 1e-4);
-  sys.set_dt(resolve_dt(c_, sys));
-  sys.initialize();
+  const SupplyPowder supply = generate_supply(P, powder_, c_.seed);
+  const double gen_top = supply.top_z, r_min = supply.r_min(), d_max = 2.0 * supply.r_max();
+  const double r_small = 0.5 * supply.D10, r_large = 0.5 * supply.D90;
+  const size_t generated = supply.radii.size();
+  System sys(spreading_config(c_, P, opts.threads));
+  const size_t blade_w = set_up_spreading_system(sys, c_, P, supply);
   const double dt = sys.dt();
   const double t_generation = wall_clock() - wall0;
 
@@ -321,7 +256,6 @@ Result SpreadingScene::run(const RunOptions& opts) {
   json heap_profiles = json::array();
   analysis::FlowZones flow;
   json flow_snapshot;
-  const double r_small = 0.5 * D10, r_large = 0.5 * D90;
 
   // Blade force: every step while the blade moves; the series keeps window means and maxima.
   const int64_t bf_stride = std::max<int64_t>(1, spread_steps / std::max(1, P.blade_force_points));
@@ -430,8 +364,7 @@ Result SpreadingScene::run(const RunOptions& opts) {
   OwnedParticles bed;
   size_t on_supply = 0, beyond_end = 0;
   for (size_t i = 0; i < p.size(); ++i) {
-    const bool deposited =
-        p.x[i] >= 0.0 && p.x[i] <= P.spreading_length && p.z[i] >= 0.0 && p.x[i] < front;
+    const bool deposited = over_building_plate(P, p.x[i], p.z[i]) && p.x[i] < front;
     if (deposited)
       bed.add(p, i);
     else if (p.x[i] < 0.0)
@@ -447,13 +380,14 @@ Result SpreadingScene::run(const RunOptions& opts) {
   m["particles_left_on_supply"] = on_supply;
   m["particles_beyond_plate_end"] = beyond_end;
   m["particles_removed"] = removed;
-  m["generation_height_um"] = (gen_top - region.lo.z) * 1e6;
-  m["generation_porosity"] = 1.0 - solid / (P.supply_length * W * (gen_top - region.lo.z));
-  m["powder_D10_um"] = D10 * 1e6;
-  m["powder_D50_um"] = D50 * 1e6;
-  m["powder_D90_um"] = D90 * 1e6;
-  m["powder_d_min_um"] = 2e6 * r_min;
-  m["powder_d_max_um"] = 2e6 * r_max;
+  m["generation_height_um"] = (gen_top - supply.box_floor_z) * 1e6;
+  m["generation_porosity"] =
+      1.0 - supply.solid_volume / (P.supply_length * W * (gen_top - supply.box_floor_z));
+  m["powder_D10_um"] = supply.D10 * 1e6;
+  m["powder_D50_um"] = supply.D50 * 1e6;
+  m["powder_D90_um"] = supply.D90 * 1e6;
+  m["powder_d_min_um"] = 2e6 * supply.r_min();
+  m["powder_d_max_um"] = 2e6 * supply.r_max();
   m["rest_end_time_ms"] = t_rest_end * 1e3;
   m["rest_ended_by_ke_threshold"] = rest_ended_early;
   m["rest_ke_per_particle_J"] = rest_ke;
@@ -461,16 +395,10 @@ Result SpreadingScene::run(const RunOptions& opts) {
   m["blade_end_x_mm"] = blade_final_front * 1e3;
   const bool ok_state = sys.status() == RunStatus::Ok;
   if (P.record_bed && ok_state) {
-    analysis::BedRegion reg;
-    reg.x0 = P.blind_length;
-    reg.x1 = P.blind_length + P.analysis_length;
-    reg.width = W;
-    reg.margin = kBedMargin;
-    reg.box = kBedBox;
-    m.update(analysis::compute_bed_metrics(bed.view(), reg).to_json());
+    m.update(analysis::compute_bed_metrics(bed.view(), bed_region(P)).to_json());
   }
   if (P.record_segregation && ok_state) {
-    m.update(analysis::compute_d43_profile(bed.view(), 0.0, P.spreading_length, kD43Box, d43_powder)
+    m.update(analysis::compute_d43_profile(bed.view(), 0.0, P.spreading_length, kD43Box, supply.d43)
                  .to_json());
     m.update(analysis::small_large_series_json(sl_samples));
   }
