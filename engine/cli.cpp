@@ -17,7 +17,7 @@
 #include "engine/fault_injection.hpp"
 #include "engine/lammps_data.hpp"
 #include "engine/scene.hpp"
-#include "engine/scenes/spreading.hpp"
+#include "engine/scenes/spreading/spreading_scene.hpp"
 
 namespace ss {
 

@@ -12,7 +12,7 @@
 #include <string>
 
 #include "engine/scene.hpp"
-#include "engine/scenes/spreading.hpp"
+#include "engine/scenes/spreading/spreading_scene.hpp"
 
 using namespace ss;
 

@@ -1,9 +1,9 @@
 #pragma once
 // `spreading`: the powder-spreading scene of spreading-scene.md (feeding plate, building plate a
 // step lower, a blade sweeping the supply across the building plate) with the metrics of
-// metrics.md. Public so that a CLI `--estimate` and the tests can read the parsed scene.
-#include <optional>
-#include <string>
+// metrics.md. Public so that a CLI `--estimate`, `analyze` and the tests can read the parsed
+// scene. Its parts live beside it: params (keys), presets, setup (generation, plates, blade,
+// bed region), phases, samplers, final_analysis, vtk_snapshots.
 #include <vector>
 
 #include "engine/scene.hpp"

@@ -1,0 +1,33 @@
+#pragma once
+// The .vtp particle snapshots a spreading scene asks for (vtk_snapshots_ms): taken at the steps
+// nearest the requested times, written only with an output directory, listed in the result.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engine/scene.hpp"
+#include "engine/vtk_writer.hpp"
+
+namespace ss {
+
+class VtkSnapshotSchedule {
+ public:
+  // Creates OUT/snapshots when there is something to write there.
+  VtkSnapshotSchedule(const std::vector<double>& times_s, double dt, std::string out_dir);
+  // Writes every snapshot whose step has come (the file and the updated .pvd collection).
+  void take_due(const System& sys);
+  // The step of the next snapshot still ahead of `step`, if any.
+  std::optional<int64_t> next_step_after(int64_t step) const;
+  // Series vtk_snapshots (time and file of each), with vtk_snapshots_skipped saying why some
+  // requested times have none; nothing when none was requested.
+  void write(Result& res) const;
+
+ private:
+  std::vector<int64_t> steps_;
+  std::vector<VtkSnapshot> written_;
+  size_t next_ = 0;
+  std::string out_dir_;
+};
+
+}  // namespace ss
