@@ -59,7 +59,7 @@ json d43_profile_json(const analysis::ParticleView& bed, const SpreadingParams& 
 
 void analyse_final_state(json& m, SpreadingRun& run, const SpreadingParams& P,
                          const RunRecord& record) {
-  const ParticleStore& p = run.system().particles();
+  const ParticleStore& p = run.sys().particles();
   const PlateCensus census = take_census(p, P, run.blade_front());
   const size_t deposited = census.bed.size(), heap = p.size() - deposited;
   m["particles_generated"] = record.supply.radii.size();
@@ -70,7 +70,7 @@ void analyse_final_state(json& m, SpreadingRun& run, const SpreadingParams& P,
   m["particles_removed"] = run.particles_removed();
   write_generation(m, record.supply, P);
   write_phases(m, record);
-  const bool state_ok = run.system().status() == RunStatus::Ok;
+  const bool state_ok = run.sys().status() == RunStatus::Ok;
   if (P.record_bed && state_ok) m.update(bed_quality_json(census.bed.view(), P));
   if (P.record_segregation && state_ok)
     m.update(d43_profile_json(census.bed.view(), P, record.supply.d43));

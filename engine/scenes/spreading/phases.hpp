@@ -41,7 +41,7 @@ class SpreadingRun {
   // Reports the analysis phase and takes out the powder that escaped since the last removal.
   void begin_analysis();
 
-  System& system() { return sys_; }
+  System& sys() { return sys_; }
   double blade_front() { return sys_.walls()[blade_].hi.x; }
   int64_t steps_done() const { return done_; }
   double particle_steps() const { return particle_steps_; }

@@ -115,16 +115,16 @@ Result SpreadingScene::run(const RunOptions& opts) {
   Result res;
   run.begin_analysis();
   analyse_final_state(res.metrics, run, p_, {supply, rest, travel, blade_end_x});
-  samplers.write(res, run.system().status() == RunStatus::Ok);
+  samplers.write(res, run.sys().status() == RunStatus::Ok);
   clock.lap("analysis");
 
-  if (!opts.out_dir.empty()) save_packing_state(opts.out_dir + "/final_state.data", run.system());
+  if (!opts.out_dir.empty()) save_packing_state(opts.out_dir + "/final_state.data", run.sys());
   run.snapshots().write(res);
   const double wall = clock.elapsed();
-  finish_result(res, run.system(), wall, run.steps_done());
+  finish_result(res, run.sys(), wall, run.steps_done());
   // Particle count at generation (removals happen along the way) and the exact work done.
   res.timings["particles"] = supply.radii.size();
-  res.timings["particles_final"] = run.system().particles().size();
+  res.timings["particles_final"] = run.sys().particles().size();
   res.timings["particle_steps"] = run.particle_steps();
   res.timings["particle_steps_per_s"] = wall > 0 ? run.particle_steps() / wall : 0.0;
   res.timings["phases_s"] = clock.laps();
