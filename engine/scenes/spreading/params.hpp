@@ -1,17 +1,20 @@
 #pragma once
-// `spreading`: the powder-spreading scene of spreading-scene.md (feeding plate, building plate a
-// step lower, a blade sweeping the supply across the building plate) with the metrics of
-// metrics.md. Public so that a CLI `--estimate` and the tests can read the parsed scene.
+// The spreading scene's own keys (spreading-scene.md names), converted to SI, and their
+// reading and validation from scene JSON.
+#include <cstdint>
 #include <optional>
-#include <string>
 #include <vector>
 
-#include "engine/scene.hpp"
+#include "engine/input_error.hpp"
 #include "engine/size_distribution.hpp"
 
 namespace ss {
 
-// The scene's own keys, converted to SI (names of spreading-scene.md in the comments).
+// Regions of metrics.md that the validation and the analysis share.
+inline constexpr double kBedMargin = 50e-6;  // bed region: removed at each periodic side [m]
+inline constexpr double kBedBox = 100e-6;    // bed region: box side [m]
+inline constexpr double kD43Box = 500e-6;    // segregation boxes along x [m]
+
 struct SpreadingParams {
   double supply_length = 0;     // supply_length_mm
   double spreading_length = 0;  // spreading_length_mm
@@ -47,32 +50,12 @@ struct SpreadingParams {
   double d_max = 0;       // largest [m]
 };
 
-class SpreadingScene : public Scene {
- public:
-  SpreadingScene(CommonScene common, SpreadingParams params, SizeDistribution powder_um);
-
-  Result run(const RunOptions& opts) override;
-  double estimated_particle_steps() const override;
-  // {particles, dt_s, steps: {release_rest, spreading, settle, total}, particle_steps,
-  //  simulated_time_s}; dt from the smallest diameter the distribution can draw, the rest at
-  // its full length (an early end through rest_ke_threshold_J only shortens the run).
-  json estimate() const override;
-
-  // Bed metrics (height/density grid, D43 profile) of a final particle state from any DEM
-  // code, for this scene's geometry. Bed particles: centre over the building plate, z >= 0.
-  // d43_rel is relative to the D43 of the powder this scene generates from its seed.
-  json analyze_state(const std::vector<double>& x, const std::vector<double>& y,
-                     const std::vector<double>& z, const std::vector<double>& r) const;
-
-  const CommonScene& common() const { return c_; }
-  const SpreadingParams& params() const { return p_; }
-
- private:
-  double estimated_dt() const;
-
-  CommonScene c_;
-  SpreadingParams p_;
-  SizeDistribution powder_;  // diameters in um
-};
+// The scene's keys other than the common ones and "powder", in the order they are checked.
+SpreadingParams read_spreading_keys(ObjectReader& r);
+// The "powder" object: the size distribution (diameters in um) and its porosity.
+SizeDistribution read_powder(ObjectReader& pw, double& porosity);
+// Fills the derived fields and refuses geometry that the analysis or the periodic box cannot
+// use (checks across fields, after every key was read).
+void derive_and_check(SpreadingParams& P, const SizeDistribution& powder_um);
 
 }  // namespace ss
