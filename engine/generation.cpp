@@ -89,7 +89,7 @@ double sphere_slab_volume(double z, double r, double a, double b) {
 
 }  // namespace ss
 
-#include "engine/system.hpp"
+#include "engine/dem/system.hpp"
 
 namespace ss {
 

@@ -1,6 +1,6 @@
 #include "engine/scene.hpp"
 
-#include "engine/contact_batch.hpp"
+#include "engine/dem/contact_batch.hpp"
 
 #include <sys/resource.h>
 

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "engine/input_error.hpp"
-#include "engine/system.hpp"
+#include "engine/dem/system.hpp"
 
 namespace ss {
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/system.hpp"
+#include "engine/dem/system.hpp"
 
 namespace ss {
 

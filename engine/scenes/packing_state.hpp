@@ -2,7 +2,7 @@
 // Moving particle states between the engine and LAMMPS data files (atom_style sphere).
 #include <string>
 
-#include "engine/system.hpp"
+#include "engine/dem/system.hpp"
 
 namespace ss {
 

@@ -25,7 +25,7 @@
 #include "engine/analysis/bed_metrics.hpp"
 #include "engine/analysis/heap_metrics.hpp"
 #include "engine/analysis/segregation.hpp"
-#include "engine/contact_law.hpp"
+#include "engine/dem/contact_law.hpp"
 #include "engine/generation.hpp"
 #include "engine/scenes/common_presets.hpp"
 #include "engine/scenes/packing_state.hpp"

@@ -6,7 +6,7 @@
 #include <numbers>
 
 #include "engine/rng.hpp"
-#include "engine/system.hpp"
+#include "engine/dem/system.hpp"
 
 using namespace ss;
 

@@ -1,4 +1,4 @@
-// The batched pair kernel (engine/contact_batch.*, System::forces): the vectorised batch
+// The batched pair kernel (engine/dem/contact_batch.*, pair_forces.*): the vectorised batch
 // gives the bits of the scalar contact law, the contact candidates miss no contact, and the
 // thread split (direct rows and buffered rows) loses no contribution.
 #include <gtest/gtest.h>
@@ -8,11 +8,11 @@
 #include <cstring>
 #include <memory>
 
-#include "engine/contact_batch.hpp"
-#include "engine/contact_law.hpp"
+#include "engine/dem/contact_batch.hpp"
+#include "engine/dem/contact_law.hpp"
 #include "engine/generation.hpp"
 #include "engine/rng.hpp"
-#include "engine/system.hpp"
+#include "engine/dem/system.hpp"
 
 using namespace ss;
 

@@ -22,8 +22,8 @@ set(SS_FUZZ_PARSER_SOURCES
   ${SS_ROOT}/orchestrator/campaign_spec.cpp
   ${SS_ROOT}/orchestrator/calibration_spec.cpp ${SS_ROOT}/orchestrator/sha256.cpp)
 file(GLOB SS_FUZZ_SCENES CONFIGURE_DEPENDS ${SS_ROOT}/engine/scenes/*.cpp)
-file(GLOB SS_FUZZ_SUPPORT_SOURCES CONFIGURE_DEPENDS ${SS_ROOT}/engine/analysis/*.cpp)
-list(APPEND SS_FUZZ_SUPPORT_SOURCES ${SS_ROOT}/engine/system.cpp ${SS_ROOT}/engine/contact_batch.cpp ${SS_ROOT}/engine/generation.cpp
+file(GLOB SS_FUZZ_SUPPORT_SOURCES CONFIGURE_DEPENDS ${SS_ROOT}/engine/analysis/*.cpp ${SS_ROOT}/engine/dem/*.cpp)
+list(APPEND SS_FUZZ_SUPPORT_SOURCES ${SS_ROOT}/engine/generation.cpp
      ${SS_ROOT}/engine/material.cpp)
 
 add_library(ss_fuzz_support STATIC ${SS_FUZZ_SUPPORT_SOURCES})

@@ -1,32 +1,24 @@
-#include "engine/contact_batch.hpp"
+// The vectorised evaluation of a batch of pair contacts (contact_batch.hpp), compiled for
+// several instruction sets and chosen at run time.
+#include "engine/dem/contact_batch.hpp"
 
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
 
-// Compiled with -fno-trapping-math (engine/CMakeLists.txt): without it GCC keeps the
-// selects around divisions as branches and does not vectorise the loop. It changes no value,
-// only which floating-point exception flags may be raised for lanes whose result is discarded.
+// Compiled with -fno-trapping-math (engine/CMakeLists.txt: every file of engine/dem/):
+// without it GCC keeps the selects around divisions as branches and does not vectorise the
+// loop. It changes no value, only which floating-point exception flags may be raised for
+// lanes whose result is discarded.
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(SS_NO_TARGET_CLONES)
-#define SS_TARGET_CLONES __attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
+#define SS_TARGET_CLONES \
+  __attribute__((target_clones("default", "arch=x86-64-v3", "arch=x86-64-v4")))
 #else
 #define SS_TARGET_CLONES
 #endif
 
 namespace ss {
-
-void PairBatch::resize(size_t capacity) {
-  entry.resize(capacity);
-  i.resize(capacity), j.resize(capacity);
-  for (auto* v : {&dx, &dy, &dz, &ri, &rj, &mi, &mj, &vx, &vy, &vz, &wix, &wiy, &wiz, &wjx, &wjy,
-                  &wjz, &hx, &hy, &hz, &fx, &fy, &fz, &qx, &qy, &qz, &rci, &rcj, &fn, &ov})
-    v->resize(capacity);
-}
-
-size_t PairBatch::bytes() const {
-  return capacity() * (sizeof(int64_t) + 2 * sizeof(int32_t) + 29 * sizeof(double));
-}
 
 namespace {
 
@@ -126,7 +118,8 @@ double evaluate_pair_batch(const ContactConstants& c, bool adhesion, double dt, 
   return adhesion ? evaluate_jkr(c, dt, b) : evaluate_hertz(c, dt, b);
 }
 
-double evaluate_pair_batch_baseline(const ContactConstants& c, bool adhesion, double dt, PairBatch& b) {
+double evaluate_pair_batch_baseline(const ContactConstants& c, bool adhesion, double dt,
+                                    PairBatch& b) {
   return adhesion ? evaluate_jkr_baseline(c, dt, b) : evaluate_hertz_baseline(c, dt, b);
 }
 
