@@ -7,7 +7,8 @@
 #include <numbers>
 #include <numeric>
 #include <stdexcept>
-#include <unordered_map>
+
+#include "engine/dem/cell_grid.hpp"
 
 namespace ss::analysis {
 
@@ -33,97 +34,43 @@ class DisjointSets {
   std::vector<size_t> parent_;
 };
 
-// Groups the candidates into touching clusters with a uniform cell grid (cell >= largest
-// contact distance, so only the 27 neighbouring cells can hold a partner).
+// Groups the candidates into touching clusters with the engine's cell grid (cells at least
+// as large as the largest contact distance, so only the neighbouring cells can hold a
+// partner). The clusters are the connected components of the touching pairs, so they do
+// not depend on how the grid is laid out; the distances are those of the particles'
+// coordinates, y through the minimum image.
 DisjointSets touching_clusters(const ParticleView& p, const std::vector<size_t>& cand,
                                const HeapGeometry& g) {
-  DisjointSets sets(cand.size());
+  const size_t m = cand.size();
+  DisjointSets sets(m);
   if (cand.empty()) return sets;
-  double r_max = 0.0, x_min = std::numeric_limits<double>::infinity(), y_min = x_min, z_min = x_min;
-  for (size_t i : cand) {
-    r_max = std::max(r_max, p.r[i]);
-    x_min = std::min(x_min, p.x[i]);
-    y_min = std::min(y_min, p.y[i]);
-    z_min = std::min(z_min, p.z[i]);
-  }
-  const double cell = 2.0 * r_max + g.contact_gap;
   const bool periodic = g.width > 0.0;
-  // Fewer than 3 cells across the period would make neighbour offsets alias; use one cell.
-  int64_t ny_periodic =
-      periodic ? static_cast<int64_t>(std::min(std::floor(g.width / cell), double{1 << 20})) : 0;
-  if (periodic && ny_periodic < 3) ny_periodic = 1;
-  const double y_cell = periodic ? g.width / static_cast<double>(ny_periodic) : cell;
-
-  // Far-flung particles are clamped into the last cell: the distance test stays exact and
-  // the keys cannot overflow.
-  auto cell_index = [](double v) {
-    return static_cast<int64_t>(std::clamp(std::floor(v), 0.0, double{1 << 20}));
-  };
-  struct Cell {
-    int64_t ix, iy, iz;
-  };
-  std::vector<Cell> cells(cand.size());
-  int64_t nx = 0, ny = periodic ? ny_periodic : 0, nz = 0;
-  for (size_t a = 0; a < cand.size(); ++a) {
+  // The candidates' coordinates, y wrapped into [0, width) for binning on a periodic axis.
+  std::vector<double> x(m), y(m), y_cell(m), z(m), r(m);
+  double r_max = 0.0;
+  for (size_t a = 0; a < m; ++a) {
     const size_t i = cand[a];
-    Cell c;
-    c.ix = cell_index((p.x[i] - x_min) / cell);
-    c.iz = cell_index((p.z[i] - z_min) / cell);
-    if (periodic) {
-      const double y = p.y[i] - g.width * std::floor(p.y[i] / g.width);
-      c.iy = std::min(cell_index(y / y_cell), ny - 1);
-    } else {
-      c.iy = cell_index((p.y[i] - y_min) / cell);
-      ny = std::max(ny, c.iy + 1);
-    }
-    nx = std::max(nx, c.ix + 1);
-    nz = std::max(nz, c.iz + 1);
-    cells[a] = c;
+    x[a] = p.x[i], y[a] = p.y[i], z[a] = p.z[i], r[a] = p.r[i];
+    y_cell[a] = periodic ? p.y[i] - g.width * std::floor(p.y[i] / g.width) : p.y[i];
+    r_max = std::max(r_max, p.r[i]);
   }
-  auto key_of = [ny, nz](int64_t ix, int64_t iy, int64_t iz) { return (ix * ny + iy) * nz + iz; };
-  // Candidates sorted by cell, with their coordinates copied in that order, so the pair
-  // loop reads memory contiguously.
-  std::vector<size_t> order(cand.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::vector<int64_t> keys(cand.size());
-  for (size_t a = 0; a < cand.size(); ++a) keys[a] = key_of(cells[a].ix, cells[a].iy, cells[a].iz);
-  std::sort(order.begin(), order.end(), [&keys](size_t l, size_t r) { return keys[l] < keys[r]; });
-  struct Sorted {
-    double x, y, z, r;
-  };
-  std::vector<Sorted> sorted(cand.size());
-  std::unordered_map<int64_t, std::pair<size_t, size_t>> range;  // key -> [begin, end)
-  range.reserve(cand.size());
-  for (size_t q = 0; q < order.size(); ++q) {
-    const size_t i = cand[order[q]];
-    sorted[q] = {p.x[i], p.y[i], p.z[i], p.r[i]};
-    auto [it, inserted] = range.try_emplace(keys[order[q]], q, q + 1);
-    if (!inserted) it->second.second = q + 1;
-  }
-
-  const int y_reach = (periodic && ny == 1) ? 0 : 1;
-  for (size_t q = 0; q < order.size(); ++q) {
-    const Cell& c = cells[order[q]];
-    const Sorted& pi = sorted[q];
-    for (int dx = -1; dx <= 1; ++dx)
-      for (int dy = -y_reach; dy <= y_reach; ++dy)
-        for (int dz = -1; dz <= 1; ++dz) {
-          const int64_t ix = c.ix + dx, iz = c.iz + dz;
-          int64_t iy = c.iy + dy;
-          if (periodic) iy = (iy + ny) % ny;
-          if (ix < 0 || ix >= nx || iz < 0 || iz >= nz || iy < 0 || iy >= ny) continue;
-          const auto it = range.find(key_of(ix, iy, iz));
-          if (it == range.end()) continue;
-          // Each pair once: only partners later in the sorted order.
-          for (size_t t = std::max(it->second.first, q + 1); t < it->second.second; ++t) {
-            const Sorted& pj = sorted[t];
-            const double ddx = pj.x - pi.x, ddz = pj.z - pi.z;
-            double ddy = pj.y - pi.y;
-            if (periodic) ddy -= g.width * std::round(ddy / g.width);
-            const double reach = pi.r + pj.r + g.contact_gap;
-            if (ddx * ddx + ddy * ddy + ddz * ddz < reach * reach) sets.unite(order[q], order[t]);
-          }
-        }
+  std::array<CellGrid::Axis, 3> axes;
+  if (periodic) axes[1] = {true, 0.0, g.width};
+  const CellGrid grid(x.data(), y_cell.data(), z.data(), m, 2.0 * r_max + g.contact_gap, axes,
+                      CellGrid::Layout::kFixedWidth);
+  int64_t cells[27];
+  for (size_t a = 0; a < m; ++a) {
+    const int nc = grid.neighbour_cells(grid.cell_of(a), cells);
+    for (int c = 0; c < nc; ++c)
+      for (const int32_t bb : grid.points_in(cells[c])) {
+        const size_t b = static_cast<size_t>(bb);
+        if (b <= a) continue;  // each pair once
+        const double ddx = x[b] - x[a], ddz = z[b] - z[a];
+        double ddy = y[b] - y[a];
+        if (periodic) ddy -= g.width * std::round(ddy / g.width);
+        const double reach = r[a] + r[b] + g.contact_gap;
+        if (ddx * ddx + ddy * ddy + ddz * ddz < reach * reach) sets.unite(a, b);
+      }
   }
   return sets;
 }

@@ -17,8 +17,10 @@ class CellGrid {
   // it has always had: the order of the set-up sort, and with it every result, depends on it.
   enum class Layout {
     // The neighbour list: a bounded axis's extent (lowest to highest point) is split into
-    // ceil(extent / cell) equal cells, which can be slightly narrower than `cell` (see
-    // neighbour_list.cpp); at most max(64, 4 n) cells in all, cells widened 1.5x until so.
+    // ceil(extent / cell) equal cells, at most max(64, 4 n) cells in all (cells widened 1.5x
+    // until so). Those cells can be narrower than `cell`, so two points closer than `cell`
+    // can lie two cells apart and not be neighbours. Kept as it is: the neighbour list, and
+    // so results, would change with it (a fix is a change of results of its own).
     kSplitExtent,
     // The set-up sort and the heap: a bounded axis is cut into cells exactly `cell` wide
     // from its lowest point, at most 2^20 per axis (points further out share the last).

@@ -10,10 +10,8 @@ namespace ss {
 
 namespace {
 
-// Cells at least as large as the largest pair cutoff 2 R_max + skin. On a bounded axis the
-// kSplitExtent layout splits the extent into ceil(extent / cutoff) cells, which can be a
-// little narrower than the cutoff; it is kept as it was (the list it gives is the
-// reference every result was checked against).
+// Cells of the size of the largest pair cutoff 2 R_max + skin, in the kSplitExtent layout
+// the list has always used (see cell_grid.hpp about its bounded axes).
 CellGrid list_grid(const ParticleStore& p, const Domain& domain, const PeriodicBox& box,
                    double skin) {
   double rmax = 0;
