@@ -19,16 +19,6 @@ namespace {
 
 #define SS_ALWAYS_INLINE inline __attribute__((always_inline))
 
-// Where a chunk's loads go: the particles or the thread's buffer.
-struct LoadTargets {
-  double *fx, *fy, *fz, *tx, *ty, *tz, *roll;
-};
-template <class Loads>
-LoadTargets targets_of(Loads& a) {
-  return {a.fx.data(), a.fy.data(), a.fz.data(),  a.tx.data(),
-          a.ty.data(), a.tz.data(), a.roll.data()};
-}
-
 // (1) Writes the candidates of rows [row, stop) to the batch, stopping after the row that
 // brings it to kBatch contacts; only overlapping pairs advance it (m). Returns the next row.
 SS_ALWAYS_INLINE size_t detect_contacts(const ParticleStore& p, const PeriodicBox& box,
@@ -176,7 +166,7 @@ SS_ALWAYS_INLINE void accumulate_rolling(const PairBatch& B, size_t m, double mu
 // kRolling, rolling capacities of the batch.
 template <bool kRolling>
 SS_ALWAYS_INLINE void accumulate_loads(const PairBatch& B, size_t m, double mu_ro,
-                                       const LoadTargets& out) {
+                                       const LoadPointers& out) {
   const int32_t* const BI = B.i.data();
   const int32_t* const BJ = B.j.data();
   const double* const bfx = B.fx.data();
@@ -261,18 +251,22 @@ template <bool kRolling>
 void PairForces::clear_loads(int t, ParticleStore& p) {
   const size_t tq = static_cast<size_t>(t);
   if (t > 0) {
-    LoadBuffer& tb = buffers_[tq];
-    tb.for_each([&](std::vector<double>& v) {
-      if (kRolling || &v != &tb.roll)
-        std::fill(v.data() + row_split_[tq], v.data() + buffer_end_[tq], 0.0);
-    });
+    const LoadPointers b = LoadPointers::of(buffers_[tq]);
+    const size_t lo = row_split_[tq], hi = buffer_end_[tq];
+#define SS_ZERO_SPAN(type, name)                            \
+  if constexpr (load_in_use<kRolling>(&LoadPointers::name)) \
+    std::fill(b.name + lo, b.name + hi, 0.0);
+    SS_PARTICLE_LOADS(SS_ZERO_SPAN)
+#undef SS_ZERO_SPAN
   }
-  const LoadTargets a = targets_of(p);
+  const LoadPointers a = LoadPointers::of(p);
   const size_t n = p.size();
 #pragma omp for schedule(static)
   for (size_t i = 0; i < n; ++i) {
-    a.fx[i] = 0.0, a.fy[i] = 0.0, a.fz[i] = 0.0, a.tx[i] = 0.0, a.ty[i] = 0.0, a.tz[i] = 0.0;
-    if constexpr (kRolling) a.roll[i] = 0.0;
+#define SS_ZERO_LOAD(type, name) \
+  if constexpr (load_in_use<kRolling>(&LoadPointers::name)) a.name[i] = 0.0;
+    SS_PARTICLE_LOADS(SS_ZERO_LOAD)
+#undef SS_ZERO_LOAD
   }
 }
 
@@ -281,7 +275,7 @@ PairTally PairForces::add_forces(int t, ParticleStore& p, ContactCandidates& can
                                  const ContactConstants& cc, const PeriodicBox& box, double dt) {
   const size_t tq = static_cast<size_t>(t);
   PairBatch& B = batches_[tq];
-  const LoadTargets direct = targets_of(p), buffered = targets_of(buffers_[tq]);
+  const LoadPointers direct = LoadPointers::of(p), buffered = LoadPointers::of(buffers_[tq]);
   const int64_t* const off = candidates.offsets().data();
   const int32_t* const idx = candidates.partners().data();
   double* const HX = candidates.hx();
@@ -292,7 +286,7 @@ PairTally PairForces::add_forces(int t, ParticleStore& p, ContactCandidates& can
   size_t row = row_split_[tq];
   while (row < row_end) {
     const int64_t first_entry = off[row];
-    const LoadTargets& out = row >= direct_from ? direct : buffered;
+    const LoadPointers& out = row >= direct_from ? direct : buffered;
     const size_t stop = row < direct_from ? std::min(row_end, direct_from) : row_end;
     size_t m = 0;
     row = detect_contacts(p, box, off, idx, row, stop, B, m);
@@ -324,9 +318,10 @@ void PairForces::collect_loads(int nt, ParticleStore& p, double g) {
     for (size_t q = 1; q < static_cast<size_t>(nt); ++q) {
       if (i < row_split_[q] || i >= buffer_end_[q]) continue;
       const LoadBuffer& b = buffers_[q];
-      p.fx[i] += b.fx[i], p.fy[i] += b.fy[i], p.fz[i] += b.fz[i];
-      p.tx[i] += b.tx[i], p.ty[i] += b.ty[i], p.tz[i] += b.tz[i];
-      if constexpr (kRolling) p.roll[i] += b.roll[i];
+#define SS_ADD_LOAD(type, name) \
+  if constexpr (load_in_use<kRolling>(&LoadPointers::name)) p.name[i] += b.name[i];
+      SS_PARTICLE_LOADS(SS_ADD_LOAD)
+#undef SS_ADD_LOAD
     }
     p.fz[i] -= p.m[i] * g;
   }

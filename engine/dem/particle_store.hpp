@@ -107,6 +107,26 @@ struct LoadBuffer {
   size_t bytes() const { return detail::capacity_bytes(*this); }
 };
 
+// Raw pointers to the load arrays of a ParticleStore or a LoadBuffer, for the kernels.
+struct LoadPointers {
+#define SS_DECLARE_POINTER(type, name) type* name;
+  SS_PARTICLE_LOADS(SS_DECLARE_POINTER)
+#undef SS_DECLARE_POINTER
+  template <class Loads>
+  static LoadPointers of(Loads& a) {
+#define SS_POINTER_OF(type, name) a.name.data(),
+    return {SS_PARTICLE_LOADS(SS_POINTER_OF)};
+#undef SS_POINTER_OF
+  }
+};
+
+// Whether a kernel compiled with or without rolling friction uses a load array: the rolling
+// capacity is accumulated only with it.
+template <bool kRolling>
+constexpr bool load_in_use(double* LoadPointers::*array) {
+  return kRolling || array != &LoadPointers::roll;
+}
+
 #undef SS_DECLARE_ARRAY
 #undef SS_VISIT_ARRAY
 
