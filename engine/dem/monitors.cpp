@@ -1,4 +1,4 @@
-// The stability monitors and diagnostics of the system (monitors.hpp).
+// The stability monitors and diagnostics of a System, declared in monitors.hpp.
 #include "engine/dem/monitors.hpp"
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// The DEM system (system.hpp): set-up, the step, and the force pass composed of the pair
+// The DEM System of system.hpp: set-up, the step, and the force pass composed of the pair
 // pass, the wall passes and the closing half kick in one parallel region.
 #include "engine/dem/system.hpp"
 
