@@ -26,8 +26,8 @@ set(SS_FUZZ_PARSER_SOURCES
 file(GLOB SS_FUZZ_DESIGNS CONFIGURE_DEPENDS ${SS_ROOT}/orchestrator/designs/*.cpp)
 list(APPEND SS_FUZZ_PARSER_SOURCES ${SS_FUZZ_DESIGNS})
 file(GLOB_RECURSE SS_FUZZ_SCENES CONFIGURE_DEPENDS ${SS_ROOT}/engine/scenes/*.cpp)
-file(GLOB SS_FUZZ_SUPPORT_SOURCES CONFIGURE_DEPENDS ${SS_ROOT}/engine/analysis/*.cpp)
-list(APPEND SS_FUZZ_SUPPORT_SOURCES ${SS_ROOT}/engine/system.cpp ${SS_ROOT}/engine/contact_batch.cpp ${SS_ROOT}/engine/generation.cpp
+file(GLOB SS_FUZZ_SUPPORT_SOURCES CONFIGURE_DEPENDS ${SS_ROOT}/engine/analysis/*.cpp ${SS_ROOT}/engine/dem/*.cpp)
+list(APPEND SS_FUZZ_SUPPORT_SOURCES ${SS_ROOT}/engine/generation.cpp
      ${SS_ROOT}/engine/material.cpp)
 file(GLOB SS_FUZZ_ANALYSERS CONFIGURE_DEPENDS ${SS_ROOT}/orchestrator/analyze_*.cpp)
 list(APPEND SS_FUZZ_SUPPORT_SOURCES ${SS_FUZZ_ANALYSERS} ${SS_ROOT}/orchestrator/sobol_sequence.cpp)

@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "engine/analysis/bed_metrics.hpp"
-#include "engine/system.hpp"
+#include "engine/dem/system.hpp"
 
 namespace ss {
 

@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "engine/analysis/segregation.hpp"
-#include "engine/contact_law.hpp"
+#include "engine/dem/contact_law.hpp"
 #include "engine/scenes/packing_state.hpp"
 #include "engine/scenes/spreading/final_analysis.hpp"
 #include "engine/scenes/spreading/phases.hpp"
