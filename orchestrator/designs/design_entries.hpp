@@ -15,8 +15,13 @@ DesignEntry morris_design();
 // Seeds are JSON integers a double holds exactly.
 inline constexpr long long kMaxSeed = 1LL << 53;
 inline DesignField seed_field() {
-  return {"seed", 0, kMaxSeed, 0,
-          [](DesignSpec& s, long long v) { s.seed = static_cast<std::uint64_t>(v); }};
+  return {.name = "seed",
+          .label = "seed",
+          .min = 0,
+          .max = kMaxSeed,
+          .fallback = 0,
+          .suggested = 7,
+          .store = [](DesignSpec& s, long long v) { s.seed = static_cast<std::uint64_t>(v); }};
 }
 
 // The point means of a sampling design's metric, or empty with a note that `section` skips it.

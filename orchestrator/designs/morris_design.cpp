@@ -36,11 +36,20 @@ json analyse(const CampaignPlan& plan, const PointValues& values, const std::str
 DesignEntry morris_design() {
   DesignEntry e;
   e.name = "morris";
-  e.fields = {{"r", 2, 1000000, std::nullopt,
-               [](DesignSpec& s, long long v) { s.r = static_cast<std::size_t>(v); }},
-              {"levels", 2, 1000, 4,
-               [](DesignSpec& s, long long v) { s.levels = static_cast<std::size_t>(v); },
-               "so the Morris step stays on the grid"},
+  e.fields = {{.name = "r",
+               .label = "r (trajectories)",
+               .min = 2,
+               .max = 1000000,
+               .fallback = std::nullopt,
+               .suggested = 10,
+               .store = [](DesignSpec& s, long long v) { s.r = static_cast<std::size_t>(v); }},
+              {.name = "levels",
+               .label = "levels (grid)",
+               .min = 2,
+               .max = 1000,
+               .fallback = 4,
+               .store = [](DesignSpec& s, long long v) { s.levels = static_cast<std::size_t>(v); },
+               .even_reason = "so the Morris step stays on the grid"},
               seed_field()};
   e.rows = rows;
   e.expand = expand;

@@ -54,12 +54,13 @@ json designs_json() {
   for (const auto& d : designs()) {
     json fields = json::array();
     for (const auto& f : d.fields) {
-      json fj = {{"name", f.name}, {"min", f.min}, {"max", f.max}};
+      json fj = {{"name", f.name}, {"label", f.label}, {"min", f.min}, {"max", f.max}};
       if (f.fallback) {
         fj["default"] = *f.fallback;
       } else {
         fj["required"] = true;
       }
+      if (f.suggested) fj["suggested"] = *f.suggested;
       if (f.even_reason) fj["even"] = true;
       fields.push_back(std::move(fj));
     }

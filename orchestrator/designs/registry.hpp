@@ -21,9 +21,12 @@ struct CampaignPlan;
 // One integer field of the design object besides "type" ("n", "r", "levels", "seed").
 struct DesignField {
   const char* name;
+  const char* label;  // what the dashboard's form calls it, e.g. "r (trajectories)"
   long long min = 0, max = 0;
   std::optional<long long> fallback;  // the default; none: the field is required
-  void (*store)(DesignSpec& spec, long long value);
+  // The value the dashboard's form starts with; none: the default.
+  std::optional<long long> suggested = std::nullopt;
+  void (*store)(DesignSpec& spec, long long value) = nullptr;
   const char* even_reason = nullptr;  // set: the value must be even, for this reason
 };
 
@@ -69,9 +72,10 @@ const DesignEntry& design(const std::string& name);
 // with the field's path.
 DesignSpec parse_design_spec(ObjectReader design_object);
 
-// For the dashboard: [{"name", "factors": "levels" | "bounds", "around_reference",
-// "fields": [{"name", "min", "max", "default" | "required": true, "even"}],
-// "report_section", "plots"}], in the order of designs().
+// For the dashboard (GET /api/designs): [{"name", "factors": "levels" | "bounds",
+// "around_reference", "fields": [{"name", "label", "min", "max", "default" | "required": true,
+// "suggested", "even"}], "report_section", "plots"}], in the order of designs(). Each plot
+// reads the runs and the report's `report_section`.
 json designs_json();
 
 }  // namespace ss::campaign

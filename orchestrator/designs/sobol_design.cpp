@@ -36,8 +36,13 @@ json analyse(const CampaignPlan& plan, const PointValues& values, const std::str
 DesignEntry sobol_design() {
   DesignEntry e;
   e.name = "sobol";
-  e.fields = {{"n", 2, 10000000, std::nullopt,
-               [](DesignSpec& s, long long v) { s.n = static_cast<std::size_t>(v); }},
+  e.fields = {{.name = "n",
+               .label = "n (base samples)",
+               .min = 2,
+               .max = 10000000,
+               .fallback = std::nullopt,
+               .suggested = 64,
+               .store = [](DesignSpec& s, long long v) { s.n = static_cast<std::size_t>(v); }},
               seed_field()};
   e.rows = rows;
   e.expand = expand;
