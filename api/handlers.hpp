@@ -14,6 +14,8 @@ namespace ss::api {
 Reply health(Services& s, const Call& call);
 Reply openapi(Services& s, const Call& call);
 Reply presets(Services& s, const Call& call);
+// The design registry's description of every design, for the dashboard's form and figures.
+Reply list_designs(Services& s, const Call& call);
 
 // Campaigns.
 Reply list_campaigns(Services& s, const Call& call);

@@ -1,10 +1,11 @@
-// Handlers of the service itself: health, the OpenAPI document, the presets.
+// Handlers of the service itself: health, the OpenAPI document, the presets, the designs.
 #include <chrono>
 
 #include "api/handlers.hpp"
 #include "api/openapi.hpp"
 #include "engine/scene.hpp"
 #include "orchestrator/campaign_plan.hpp"
+#include "orchestrator/designs/registry.hpp"
 
 namespace ss::api {
 
@@ -78,7 +79,9 @@ Reply presets(Services&, const Call&) {
   return {.body = {{"presets", list},
                    {"contact_params", params},
                    {"contacts", contacts},
-                   {"designs", {"oat", "full_factorial", "lhs", "sobol", "morris"}}}};
+                   {"designs", campaign::design_names()}}};
 }
+
+Reply list_designs(Services&, const Call&) { return {.body = campaign::designs_json()}; }
 
 }  // namespace ss::api

@@ -1,6 +1,7 @@
 // The OpenAPI 3 document of the service (GET /api/openapi.json): its fixed part (info, the
-// schemas of the files and answers, the error responses) as the JSON it is, and its paths and
-// path parameters written from the route table (api/routes.cpp).
+// schemas of the files and answers, the error responses) as the JSON it is, its paths and
+// path parameters written from the route table (api/routes.cpp), and the design object of a
+// campaign file from the design registry (orchestrator/designs/registry.hpp).
 #include "api/openapi.hpp"
 
 #include <cctype>
@@ -8,13 +9,15 @@
 
 #include "api/auth.hpp"
 #include "api/routes.hpp"
+#include "orchestrator/designs/registry.hpp"
 
 namespace ss::api {
 
 namespace {
 
 // Kept as JSON text so it reads like the document it is; "paths" and
-// "components/parameters" are added from the route table.
+// "components/parameters" are added from the route table, the campaign file's design object
+// from the design registry.
 constexpr const char* kDocument = R"JSON({
   "openapi": "3.0.3",
   "info": {
@@ -65,10 +68,7 @@ constexpr const char* kDocument = R"JSON({
                            "contact": {"type": "string", "enum": ["po/po", "po/pl", "po/bl", "all"]},
                            "levels": {"type": "array", "items": {"type": "number"}},
                            "bounds": {"type": "array", "minItems": 2, "maxItems": 2, "items": {"type": "number"}}}}},
-          "design": {"type": "object", "required": ["type"],
-                     "properties": {"type": {"type": "string", "enum": ["oat", "full_factorial", "lhs", "sobol", "morris"]},
-                                    "n": {"type": "integer"}, "r": {"type": "integer"},
-                                    "levels": {"type": "integer"}, "seed": {"type": "integer"}}},
+          "design": {"type": "object", "required": ["type"]},
           "replicates": {"type": "object", "properties": {"same_initial_state": {"type": "integer"},
                          "new_generation": {"type": "integer"}, "every_point": {"type": "boolean"}}},
           "metrics": {"type": "array", "items": {"type": "string"}},
@@ -239,8 +239,18 @@ json operation(const Route& r) {
   return op;
 }
 
+// "type" one of the designs, then every design's fields (integers).
+json design_object_properties() {
+  json properties = {{"type", {{"type", "string"}, {"enum", campaign::design_names()}}}};
+  for (const auto& d : campaign::designs())
+    for (const auto& f : d.fields) properties[f.name] = {{"type", "integer"}};
+  return properties;
+}
+
 json document() {
   json doc = json::parse(kDocument);
+  doc["components"]["schemas"]["CampaignFile"]["properties"]["design"]["properties"] =
+      design_object_properties();
   json& paths = doc["paths"];
   json& parameters = doc["components"]["parameters"];
   for (const Route& r : route_table()) {

@@ -31,6 +31,32 @@ json campaign_runs_schema() {
             {"runs", list_of("CampaignRun")}}}};
 }
 
+// GET /api/designs: orchestrator/designs/registry.hpp's designs_json().
+json designs_schema() {
+  const json strings = {{"type", "array"}, {"items", {{"type", "string"}}}};
+  const json integer = {{"type", "integer"}};
+  const json boolean = {{"type", "boolean"}};
+  const json field = {{"type", "object"},
+                      {"properties",
+                       {{"name", {{"type", "string"}}},
+                        {"label", {{"type", "string"}}},
+                        {"min", integer},
+                        {"max", integer},
+                        {"default", integer},
+                        {"required", boolean},
+                        {"suggested", integer},
+                        {"even", boolean}}}};
+  const json design = {{"type", "object"},
+                       {"properties",
+                        {{"name", {{"type", "string"}}},
+                         {"factors", {{"type", "string"}, {"enum", {"levels", "bounds"}}}},
+                         {"around_reference", boolean},
+                         {"fields", {{"type", "array"}, {"items", field}}},
+                         {"report_section", {{"type", "string"}}},
+                         {"plots", strings}}}};
+  return {{"type", "array"}, {"items", design}};
+}
+
 // What a route that reads a body can be refused with (JSON body checks, size, framing,
 // token); a cancel can also meet an unknown id or a finished campaign or calibration.
 const std::vector<int> kBodyRefusals = {400, 401, 411, 413, 415, 422};
@@ -52,6 +78,19 @@ std::vector<Route> service_routes() {
        .summary = "Scene presets with their complete scenes (spreading levels with use: "
                   "sensitivity_default, note), contact parameters and types, designs",
        .answers = {{200, "presets", any_object()}}},
+  };
+}
+
+// The designs a campaign file can name, as the dashboard's form and figures read them.
+std::vector<Route> design_routes() {
+  return {
+      {.path = "/api/designs",
+       .handler = list_designs,
+       .summary = "The campaign designs, from the orchestrator's design registry: each design's "
+                  "fields with their labels, ranges and defaults, whether its factors give levels "
+                  "or bounds, its report section and the dashboard figures that apply",
+       .answers = {{200, "designs, in the order campaign files and errors list them",
+                    designs_schema()}}},
   };
 }
 
@@ -155,11 +194,10 @@ std::vector<Route> calibration_routes() {
   };
 }
 
-// Rows grouped by concept; a new concept (the design registry's per-design dashboard hints,
-// for one) adds its group here.
+// Rows grouped by concept; a new concept adds its group here.
 std::vector<Route> make_table() {
   std::vector<Route> table;
-  for (auto group : {service_routes, campaign_routes, calibration_routes})
+  for (auto group : {service_routes, design_routes, campaign_routes, calibration_routes})
     for (auto& route : group()) table.push_back(std::move(route));
   return table;
 }

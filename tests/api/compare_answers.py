@@ -5,9 +5,12 @@ OPTIONS/HEAD, the OpenAPI document, and the data endpoints of a finished functio
 calibration. Used to show that a change of the API's code leaves what it answers unchanged
 (statuses, headers, bodies; times dropped).
 
-Usage: compare_answers.py BASE_BINARY NEW_BINARY [STATIC_DIR]
+Usage: compare_answers.py [--new-route PATH]... BASE_BINARY NEW_BINARY [STATIC_DIR]
+--new-route PATH: a route the new binary adds (e.g. /api/designs): its answers are listed but may
+differ, and the OpenAPI documents are compared without that path.
 Exit 0 when every answer is the same; otherwise prints the differences and exits 1.
 """
+import argparse
 import http.client
 import json
 import os
@@ -111,7 +114,7 @@ def probes(hash_):
              "/api/campaigns/1/sensitivity", "/api/campaigns/1/results.csv",
              "/api/runs/" + hash_, "/api/calibrations", "/api/calibrations/1",
              "/api/calibrations/1/cancel", "/api/campaigns/2", "/api/campaigns/2/runs",
-             "/api/campaigns/2/sensitivity", "/api/campaigns/2/results.csv"]
+             "/api/campaigns/2/sensitivity", "/api/campaigns/2/results.csv", "/api/designs"]
     for p in paths:
         for m in ["GET", "HEAD", "OPTIONS", "PUT", "DELETE", "PATCH"]:
             out.append((m, p, None, {}))
@@ -182,23 +185,53 @@ def record(binary, static_dir):
             s.stop()
 
 
+def without_paths(doc_text, paths):
+    doc = json.loads(doc_text)
+    for p in paths:
+        doc.get("paths", {}).pop(p, None)
+    return doc
+
+
+def without_new_paths(answer, paths):
+    """The answer with the new routes left out of an OpenAPI document it carries."""
+    body = answer["body"]
+    if not (isinstance(body, dict) and "openapi" in body and paths):
+        return answer
+    out = dict(answer)
+    out["body"] = dict(body, paths={k: v for k, v in body["paths"].items() if k not in paths})
+    return out
+
+
 def main():
-    if len(sys.argv) < 3:
-        sys.exit(__doc__)
-    static_dir = sys.argv[3] if len(sys.argv) > 3 else STATIC
-    base = record(sys.argv[1], static_dir)
-    new = record(sys.argv[2], static_dir)
+    parser = argparse.ArgumentParser(usage=__doc__)
+    parser.add_argument("--new-route", action="append", default=[])
+    parser.add_argument("base_binary")
+    parser.add_argument("new_binary")
+    parser.add_argument("static_dir", nargs="?", default=STATIC)
+    args = parser.parse_args()
+    new_routes = set(args.new_route)
+    base = record(args.base_binary, args.static_dir)
+    new = record(args.new_binary, args.static_dir)
     doc_a, doc_b = base.pop(0)["openapi_bytes"], new.pop(0)["openapi_bytes"]
+    doc_differs = without_paths(doc_a, new_routes) != without_paths(doc_b, new_routes)
     if doc_a == doc_b:
         print("/api/openapi.json: byte-identical (%d bytes)" % len(doc_a))
     elif json.loads(doc_a) == json.loads(doc_b):
         print("/api/openapi.json: identical except key order")
+    elif not doc_differs:
+        added = sorted(set(json.loads(doc_b)["paths"]) - set(json.loads(doc_a)["paths"]))
+        print("/api/openapi.json: identical apart from the new paths %s" % ", ".join(added))
     else:
         print("/api/openapi.json: DIFFERS")
-    doc_differs = json.loads(doc_a) != json.loads(doc_b)
     differ = 0
+    expected = 0
     for a, b in zip(base, new):
-        if a != b:
+        a, b = without_new_paths(a, new_routes), without_new_paths(b, new_routes)
+        if a != b and a["request"][1].split("?")[0] in new_routes:
+            expected += 1
+            print("new route: %s %s: base %s, new %s" % (a["request"][0], a["request"][1],
+                                                          a["status"], b["status"]))
+        elif a != b:
             differ += 1
             if differ <= 20:
                 print("DIFFERS:", json.dumps(a["request"])[:200])
@@ -206,7 +239,9 @@ def main():
                     if a[k] != b[k]:
                         print("  %s: base %s" % (k, json.dumps(a[k])[:400]))
                         print("  %s: new  %s" % (k, json.dumps(b[k])[:400]))
-    print("%d of %d answers identical" % (len(base) - differ, len(base)))
+    print("%d of %d answers identical%s" % (
+        len(base) - differ - expected, len(base),
+        ", %d of the new routes' differ" % expected if expected else ""))
     sys.exit(1 if doc_differs or differ or len(base) != len(new) else 0)
 
 

@@ -1013,6 +1013,7 @@ TEST_F(ApiTest, OpenApiDocumentMatchesTheRoutes) {
       {"/api/health", {"get"}},
       {"/api/openapi.json", {"get"}},
       {"/api/presets", {"get"}},
+      {"/api/designs", {"get"}},
       {"/api/campaigns", {"get", "post"}},
       {"/api/campaigns/{id}", {"get"}},
       {"/api/campaigns/{id}/cancel", {"post"}},

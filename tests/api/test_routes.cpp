@@ -1,7 +1,8 @@
 // The route table (api/routes.cpp) and the router that dispatches from it: every row is
 // consistent with its pattern, no path matches two patterns, the OpenAPI document written from
-// the table resolves every reference, and the router answers OPTIONS/405 and orders its
-// refusals as the API documents. In-process, on a temporary store.
+// the table resolves every reference, the router answers OPTIONS/405 and orders its refusals as
+// the API documents, and what the API says of the designs is the design registry's table.
+// In-process, on a temporary store.
 #include <gtest/gtest.h>
 
 #include <functional>
@@ -15,6 +16,7 @@
 #include "api/openapi.hpp"
 #include "api/routes.hpp"
 #include "db/store.hpp"
+#include "orchestrator/designs/registry.hpp"
 #include "tests/temp_dir.hpp"
 
 namespace {
@@ -193,4 +195,87 @@ TEST(Router, RefusalsComeInTheDocumentedOrder) {
   const auto hash = api.call("GET", "/api/runs/" + std::string(64, 'A'));
   EXPECT_EQ(hash.status, 400);
   EXPECT_EQ(json::parse(hash.body)["error"]["field"], "hash");
+}
+
+// GET /api/designs against the registry's own table, entry by entry and field by field.
+TEST(DesignsRoute, AnswersTheRegistrysTable) {
+  namespace campaign = ss::campaign;
+  InProcessApi api;
+  const auto r = api.call("GET", "/api/designs");
+  ASSERT_EQ(r.status, 200) << r.body;
+  const json got = json::parse(r.body);
+  const auto& table = campaign::designs();
+  ASSERT_TRUE(got.is_array());
+  ASSERT_EQ(got.size(), table.size());
+  for (std::size_t i = 0; i < table.size(); ++i) {
+    const campaign::DesignEntry& d = table[i];
+    const json& g = got[i];
+    SCOPED_TRACE(d.name);
+    EXPECT_EQ(g["name"], d.name);
+    EXPECT_EQ(g["name"], campaign::design_names()[i]);
+    EXPECT_EQ(g["factors"],
+              d.factor_values == campaign::FactorValues::levels ? "levels" : "bounds");
+    EXPECT_EQ(g["around_reference"], d.around_reference);
+    EXPECT_EQ(g["report_section"], d.report_section);
+    EXPECT_EQ(g["plots"].get<std::vector<std::string>>(), d.plots);
+    ASSERT_EQ(g["fields"].size(), d.fields.size());
+    for (std::size_t k = 0; k < d.fields.size(); ++k) {
+      const campaign::DesignField& f = d.fields[k];
+      const json& gf = g["fields"][k];
+      EXPECT_EQ(gf["name"], f.name);
+      EXPECT_EQ(gf["label"], f.label);
+      EXPECT_EQ(gf["min"], f.min);
+      EXPECT_EQ(gf["max"], f.max);
+      EXPECT_EQ(gf.contains("default"), f.fallback.has_value()) << f.name;
+      if (f.fallback) {
+        EXPECT_EQ(gf["default"], *f.fallback);
+      }
+      EXPECT_EQ(gf.value("required", false), !f.fallback.has_value()) << f.name;
+      EXPECT_EQ(gf.contains("suggested"), f.suggested.has_value()) << f.name;
+      if (f.suggested) {
+        EXPECT_EQ(gf["suggested"], *f.suggested);
+      }
+      EXPECT_EQ(gf.value("even", false), f.even_reason != nullptr) << f.name;
+    }
+  }
+}
+
+// The design object the dashboard's form starts with (each field at its suggested value, else
+// its default) is one a campaign file may hold; one outside a field's range is refused.
+TEST(DesignsRoute, TheFormsStartingValuesAreAccepted) {
+  namespace campaign = ss::campaign;
+  InProcessApi api;
+  for (const json& d : json::parse(api.call("GET", "/api/designs").body)) {
+    SCOPED_TRACE(d["name"].get<std::string>());
+    json object = {{"type", d["name"]}};
+    for (const json& f : d["fields"]) {
+      ASSERT_TRUE(f.contains("suggested") || f.contains("default")) << f.dump();
+      object[f["name"].get<std::string>()] =
+          f.contains("suggested") ? f["suggested"] : f["default"];
+    }
+    EXPECT_NO_THROW(campaign::parse_design_spec(ss::ObjectReader(object, "design")));
+    for (const json& f : d["fields"]) {
+      json below = object;
+      below[f["name"].get<std::string>()] = f["min"].get<long long>() - 1;
+      EXPECT_THROW(campaign::parse_design_spec(ss::ObjectReader(below, "design")), ss::InputError)
+          << f["name"];
+    }
+  }
+}
+
+// The other places the API names the designs read the same table: the presets' list and the
+// campaign file's design object in the OpenAPI document.
+TEST(DesignsRoute, PresetsAndTheDocumentListTheRegistrysDesigns) {
+  namespace campaign = ss::campaign;
+  InProcessApi api;
+  const json presets = json::parse(api.call("GET", "/api/presets").body);
+  EXPECT_EQ(presets["designs"].get<std::vector<std::string>>(), campaign::design_names());
+  const json doc = ss::api::openapi_document("9.9.9");
+  const json& design =
+      doc["components"]["schemas"]["CampaignFile"]["properties"]["design"]["properties"];
+  EXPECT_EQ(design["type"]["enum"].get<std::vector<std::string>>(), campaign::design_names());
+  for (const auto& d : campaign::designs())
+    for (const auto& f : d.fields) EXPECT_EQ(design[f.name]["type"], "integer") << f.name;
+  ASSERT_TRUE(doc["paths"].contains("/api/designs"));
+  EXPECT_EQ(doc["paths"]["/api/designs"].size(), 1u);  // GET only
 }
