@@ -39,3 +39,15 @@ export async function postJSON(path, body) {
   const payload = typeof body === 'string' ? body : JSON.stringify(body ?? {});
   return parse(await fetch(path, { method: 'POST', headers, body: payload }));
 }
+
+// The designs by name, in the design registry's order (GET /api/designs): each one's fields for
+// the submit form and the figures its campaigns get. Asked once: they do not change while the
+// server runs (a failed request is asked again next time).
+let designsRequest = null;
+export function designsByName() {
+  if (!designsRequest) {
+    designsRequest = getJSON('api/designs').then((list) => new Map(list.map((d) => [d.name, d])));
+    designsRequest.catch(() => { designsRequest = null; });
+  }
+  return designsRequest;
+}

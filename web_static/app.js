@@ -2,7 +2,7 @@
 // effects, profiles, sensitivity), #/runs/HASH (bed height map, metrics, health),
 // #/calibrations (list, submit form), #/calibrations/ID (misfit, parameter traces, residuals,
 // uncertainty and identifiability).
-import { ApiError, getJSON, postJSON, token } from './api.js';
+import { ApiError, designsByName, getJSON, postJSON, token } from './api.js';
 import * as P from './plots.js';
 
 const app = document.getElementById('app');
@@ -100,6 +100,10 @@ async function plotGrid(container, figures, emptyText) {
   }
 }
 
+// A campaign whose design the registry does not name (the runs of a calibration): its runs as a
+// scatter, no report section.
+const NO_DESIGN = { name: '', factors: 'bounds', fields: [], report_section: '', plots: ['scatter'] };
+
 // ---------------------------------------------------------------- campaigns page
 
 function defaultFactors(preset) {
@@ -116,20 +120,18 @@ function numbers(text) {
   return text.split(',').map((s) => s.trim()).filter((s) => s !== '').map(Number);
 }
 
-function submitForm(info, onCreated) {
+function submitForm(info, designs, onCreated) {
   const presets = info.presets;
   const state = { factors: [] };
+  const typed = {}; // design inputs the user changed, by field name: kept when the design changes
   const name = el('input', { name: 'name', required: true, size: 28 });
   const preset = el('select', { name: 'preset' }, presets.map((p) => el('option', {
     value: p.name, text: `${p.name} (${p.kind})${p.use && p.use.sensitivity_default ? ', default for sensitivity' : ''}`,
   })));
   // What a spreading level is for, from the fidelity study.
   const presetNote = el('small', { class: 'muted preset-note' });
-  const design = el('select', { name: 'design' }, info.designs.map((d) => el('option', { value: d, text: d })));
-  const n = el('input', { name: 'n', type: 'number', min: 1, value: 64, size: 6 });
-  const r = el('input', { name: 'r', type: 'number', min: 1, value: 10, size: 6 });
-  const levels = el('input', { name: 'morris_levels', type: 'number', min: 2, step: 2, value: 4, size: 4 });
-  const seed = el('input', { name: 'seed', type: 'number', min: 0, value: 7, size: 6 });
+  const design = el('select', { name: 'design' }, [...designs.keys()].map((d) => el('option', { value: d, text: d })));
+  const mainFields = el('fieldset');
   const same = el('input', { name: 'same_initial_state', type: 'number', min: 1, value: 3, size: 4 });
   const gen = el('input', { name: 'new_generation', type: 'number', min: 0, value: 0, size: 4 });
   const everyPoint = el('input', { name: 'every_point', type: 'checkbox' });
@@ -145,7 +147,22 @@ function submitForm(info, onCreated) {
   };
   preset.addEventListener('change', showNote);
   showNote();
-  const usesLevels = () => ['oat', 'full_factorial'].includes(design.value);
+  const currentDesign = () => designs.get(design.value);
+  const usesLevels = () => currentDesign().factors === 'levels';
+
+  // The design's own inputs, as the registry describes its fields; untouched, a field shows the
+  // design's suggested value, else its default.
+  const designValue = (f) => typed[f.name] ?? String(f.suggested ?? f.default ?? f.min);
+  function designInput(f) {
+    const input = el('input', { name: `design_${f.name}`, type: 'number', min: f.min, max: f.max, step: f.even ? 2 : null,
+                                value: designValue(f), size: 6, dataset: { designField: f.name },
+                                oninput: (e) => { typed[f.name] = e.target.value; } });
+    return el('label', {}, f.label, input);
+  }
+  const nameLabel = el('label', {}, 'name', name);
+  const presetLabel = el('label', {}, 'preset', preset);
+  const designLabel = el('label', {}, 'design', design);
+  const drawDesignFields = () => mainFields.replaceChildren(nameLabel, presetLabel, designLabel, ...currentDesign().fields.map(designInput));
 
   function build() {
     const spec = { name: name.value, base: { preset: preset.value }, factors: [], design: { type: design.value } };
@@ -156,8 +173,7 @@ function submitForm(info, onCreated) {
       else out.bounds = numbers(f.bounds);
       spec.factors.push(out);
     }
-    if (['lhs', 'sobol'].includes(design.value)) Object.assign(spec.design, { n: Number(n.value), seed: Number(seed.value) });
-    if (design.value === 'morris') Object.assign(spec.design, { r: Number(r.value), levels: Number(levels.value), seed: Number(seed.value) });
+    for (const f of currentDesign().fields) spec.design[f.name] = Number(designValue(f));
     const rep = {};
     if (Number(same.value) !== 1) rep.same_initial_state = Number(same.value);
     if (Number(gen.value) !== 0) rep.new_generation = Number(gen.value);
@@ -201,8 +217,7 @@ function submitForm(info, onCreated) {
       showError(message, err);
     }
   } },
-  el('fieldset', {}, el('label', {}, 'name', name), el('label', {}, 'preset', preset), el('label', {}, 'design', design),
-     el('label', {}, 'n (lhs, sobol)', n), el('label', {}, 'r (morris)', r), el('label', {}, 'levels (morris)', levels), el('label', {}, 'seed', seed)),
+  mainFields,
   presetNote,
   el('fieldset', {}, el('label', {}, 'same initial state', same), el('label', {}, 'new generations', gen), el('label', {}, 'every point', everyPoint)),
   el('h3', { text: 'Factors' }), factorsBox, paramList,
@@ -212,7 +227,8 @@ function submitForm(info, onCreated) {
 
   form.addEventListener('input', (e) => { if (e.target !== preview) build(); });
   preset.addEventListener('change', resetForPreset);
-  design.addEventListener('change', () => { drawFactors(); build(); });
+  design.addEventListener('change', () => { drawDesignFields(); drawFactors(); build(); });
+  drawDesignFields();
   resetForPreset();
   return form;
 }
@@ -230,13 +246,13 @@ function campaignRows(list) {
 }
 
 async function campaignsPage() {
-  const [list, info] = await Promise.all([getJSON('api/campaigns'), getJSON('api/presets')]);
+  const [list, info, designs] = await Promise.all([getJSON('api/campaigns'), getJSON('api/presets'), designsByName()]);
   const tbody = el('tbody', {}, campaignRows(list));
   const empty = el('p', { class: 'muted', text: 'No campaign yet: submit one below.', hidden: list.length > 0 });
   const table = el('table', { 'aria-label': 'campaigns' },
     el('thead', {}, el('tr', {}, ['id', 'name', 'design', 'preset', 'status', 'progress', 'done / failed / unstable', ''].map((h) => el('th', { text: h })))), tbody);
   app.replaceChildren(el('h1', { text: 'Campaigns' }), empty, el('div', { class: 'table-wrap' }, table),
-    el('h2', { text: 'Submit a campaign' }), submitForm(info, (c) => { location.hash = `#/campaigns/${c.id}`; }));
+    el('h2', { text: 'Submit a campaign' }), submitForm(info, designs, (c) => { location.hash = `#/campaigns/${c.id}`; }));
   document.body.dataset.ready = 'campaigns';
   every(1000, async () => {
     const now = await getJSON('api/campaigns');
@@ -301,9 +317,16 @@ async function campaignPage(id) {
     const key = `${c.status}:${ended(c)}:${c.done}`;
     if (key === lastKey) return;
     lastKey = key;
+    const hints = (await designsByName()).get(c.design) || NO_DESIGN;
+    if (mine !== view) return;
+    const kinds = [];
+    for (const k of hints.plots) {
+      const kind = P.PLOT_KINDS[k];
+      if (!kind) console.warn(`the ${c.design} design names plot kind ${k}, which plots.js does not draw`);
+      else if (!kind.applies || kind.applies(c)) kinds.push(kind);
+    }
     const withSeries = c.base_preset !== 'function';
-    const fidelity = P.isFidelityCampaign(c.factors) && c.design === 'oat';
-    const series = withSeries ? (fidelity ? 'D43_profile,RA_series,timings' : 'D43_profile,RA_series') : '';
+    const series = withSeries ? ['D43_profile', 'RA_series', ...kinds.flatMap((k) => k.series || [])].join(',') : '';
     const [runs, report] = await Promise.all([
       getJSON(`api/campaigns/${id}/runs${series ? `?series=${series}` : ''}`),
       getJSON(`api/campaigns/${id}/sensitivity`)]);
@@ -311,25 +334,19 @@ async function campaignPage(id) {
     const metrics = P.metricsToShow(runs.metric_keys, c.metrics);
     runsBox.replaceChildren(runsTable(runs, metrics));
 
-    const effects = report.oat ? P.oatEffectFigures(report.oat, metrics) : P.scatterFigures(runs.runs, runs.factors, metrics);
-    await plotGrid(effectsBox, effects, 'No finished run has these metrics yet.');
+    // The design's figures, by the box they go in.
+    const context = { campaign: c, runs, report, section: report[hints.report_section], metrics };
+    const figures = new Map();
+    for (const k of kinds) figures.set(k.box, (figures.get(k.box) || []).concat(k.figures(context).filter((f) => f.fig)));
+    await plotGrid(effectsBox, figures.get('effects') || [], 'No finished run has these metrics yet.');
     await plotInto(d43Box, 'd43', P.d43Figure(runs.runs), 'No D43_profile in this campaign\'s runs (only spreading scenes record one).');
     await plotInto(raBox, 'ra', P.raFigure(runs.runs), 'No RA_series in this campaign\'s runs (only spreading scenes record one).', true);
 
-    if (fidelity && report.oat) {
+    if (figures.has('fidelity')) {
       fidelityHead.hidden = false;
-      await plotGrid(fidelityBox, P.fidelityFigures(report, runs.runs, metrics),
-        'Needs replicates at every setting (replicates.every_point) and finished runs.');
+      await plotGrid(fidelityBox, figures.get('fidelity'), 'Needs replicates at every setting (replicates.every_point) and finished runs.');
     }
-    const sens = [];
-    for (const [m, by] of Object.entries(report.oat || {})) sens.push({ id: `oat-rank:${m}`, fig: P.oatRankFigure(m, by) });
-    for (const [m, by] of Object.entries(report.factorial || {})) sens.push({ id: `factorial:${m}`, fig: P.oatRankFigure(m, by, 'Main') });
-    for (const [m, by] of Object.entries(report.regression || {})) sens.push({ id: `regression:${m}`, fig: P.regressionFigure(m, by) });
-    for (const [m, by] of Object.entries(report.morris || {})) sens.push({ id: `morris:${m}`, fig: P.morrisFigure(m, by) });
-    for (const [m, by] of Object.entries(report.sobol || {})) sens.push({ id: `sobol:${m}`, fig: P.sobolFigure(m, by) });
-    const usable = sens.filter((s) => s.fig);
-    const designNote = 'No sensitivity result yet.';
-    await plotGrid(sensBox, usable, designNote);
+    await plotGrid(sensBox, figures.get('sensitivity') || [], 'No sensitivity result yet.');
     if (report.notes && report.notes.length) sensBox.append(el('ul', { class: 'muted' }, report.notes.map((n) => el('li', { text: n }))));
     if (mine === view) document.body.dataset.ready = `campaign:${id}:${c.status}:${c.done}`;
   }

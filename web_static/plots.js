@@ -263,8 +263,8 @@ export function isFidelityCampaign(factors) {
 // y = |mean - mean at the knob's finest setting| / sd, sd the single-run spread pooled over the
 // replicated points (the report's noise.METRIC.all.std), i.e. the deviation in replicate spreads
 // (2: the line a preset must stay under). experiments/accuracy/analyze.py computes the same.
-export function fidelityFigures(report, runs, metrics) {
-  const oat = report.oat || {};
+// `oat` is the report's OAT section, `noise` its noise section.
+export function fidelityFigures(oat, noise, runs, metrics) {
   const ref = runs.find((r) => r.point_index === 0);
   if (!ref || !ref.factors) return [];
   const cost = new Map();  // "knob=value" -> [cpu seconds]
@@ -278,8 +278,8 @@ export function fidelityFigures(report, runs, metrics) {
   const mean = (v) => (v && v.length ? v.reduce((a, b) => a + b, 0) / v.length : null);
   const figures = [];
   for (const metric of metrics) {
-    const byFactor = oat[metric];
-    const sd = report.noise && report.noise[metric] && report.noise[metric].all.std;
+    const byFactor = oat && oat[metric];
+    const sd = noise && noise[metric] && noise[metric].all.std;
     if (!byFactor || !(sd > 0)) continue;
     const data = [];
     Object.entries(byFactor).forEach(([knob, e], i) => {
@@ -305,6 +305,34 @@ export function fidelityFigures(report, runs, metrics) {
   }
   return figures;
 }
+
+// ---------------------------------------------------------------- figures by plot kind
+
+// One figure per metric of a report section, with the id PREFIX:METRIC.
+function perMetric(section, prefix, figure) {
+  return Object.entries(section || {}).map(([metric, byFactor]) => ({ id: `${prefix}:${metric}`, fig: figure(metric, byFactor) }));
+}
+
+// The kinds of figure a design's `plots` name (GET /api/designs, from the design registry), each
+// drawn from the campaign's runs and its design's report section ({campaign, runs, report,
+// section, metrics}). `box`: where the campaign page puts them (effects, fidelity, sensitivity);
+// `applies`: whether the campaign gets them (default: always); `series`: the run series they
+// need besides D43_profile and RA_series. A new kind of figure is a function above and a row here.
+export const PLOT_KINDS = {
+  oat_effects: { box: 'effects', figures: ({ section, metrics }) => oatEffectFigures(section || {}, metrics) },
+  scatter: { box: 'effects', figures: ({ runs, metrics }) => scatterFigures(runs.runs, runs.factors, metrics) },
+  fidelity: {
+    box: 'fidelity',
+    series: ['timings'],
+    applies: (campaign) => isFidelityCampaign(campaign.factors),
+    figures: ({ section, report, runs, metrics }) => fidelityFigures(section, report.noise, runs.runs, metrics),
+  },
+  oat_rank: { box: 'sensitivity', figures: ({ section }) => perMetric(section, 'oat-rank', (m, by) => oatRankFigure(m, by)) },
+  main_effect_rank: { box: 'sensitivity', figures: ({ section }) => perMetric(section, 'factorial', (m, by) => oatRankFigure(m, by, 'Main')) },
+  regression: { box: 'sensitivity', figures: ({ section }) => perMetric(section, 'regression', regressionFigure) },
+  morris: { box: 'sensitivity', figures: ({ section }) => perMetric(section, 'morris', morrisFigure) },
+  sobol: { box: 'sensitivity', figures: ({ section }) => perMetric(section, 'sobol', sobolFigure) },
+};
 
 // ---------------------------------------------------------------- calibrations
 

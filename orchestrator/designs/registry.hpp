@@ -56,9 +56,9 @@ struct DesignEntry {
   json (*analyse)(const CampaignPlan& plan, const PointValues& values, const std::string& metric,
                   std::vector<std::string>& notes) = nullptr;
   std::vector<ReportColumn> columns;  // the text table's; the first ranks the factors
-  // The dashboard figures that apply to its campaigns, as web_static/plots.js draws them:
-  // oat_effects, oat_rank, main_effect_rank (oatRankFigure with 'Main'), fidelity, scatter,
-  // regression, morris, sobol (the *Figure / *Figures functions of those names).
+  // The dashboard figures that apply to its campaigns, each drawn from the runs and this
+  // design's report section: oat_effects, oat_rank, main_effect_rank, fidelity, scatter,
+  // regression, morris, sobol (the kinds PLOT_KINDS of web_static/plots.js draws).
   std::vector<std::string> plots;
 };
 

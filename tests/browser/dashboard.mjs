@@ -1,7 +1,8 @@
 // Browser test of the dashboard: Debian's chromium, driven headless by playwright-core, against
 // `spreadsense serve --demo` on a free loopback port with a fresh database. Checks that every
 // progress bar reaches 100 %, that each plot has the number of traces the API's data calls for,
-// that plots without data say so, that a campaign can be submitted through the form, that a
+// that plots without data say so, that the submit form's design inputs are those GET
+// /api/designs lists for each design, that a campaign can be submitted through the form, that a
 // calibration submitted through its form gets its misfit, parameter-trace, residual and
 // uncertainty plots with one point per evaluation (parameter, target), and that the console
 // stays free of errors. Screenshots go to SS_SCREENSHOTS (build/screenshots).
@@ -106,9 +107,51 @@ function expectedPlots(c, runs, report) {
   want.set('ra', 2 * withSeries('RA_series').length);
   for (const [m, by] of Object.entries(report.oat || {}))
     want.set(`oat-rank:${m}`, 1 + (Object.values(by).some((e) => e.noise_std != null) ? 1 : 0));
+  for (const [m, by] of Object.entries(report.factorial || {}))
+    want.set(`factorial:${m}`, 1 + (Object.values(by).some((e) => e.noise_std != null) ? 1 : 0));
+  for (const m of Object.keys(report.regression || {})) want.set(`regression:${m}`, 2);
   for (const m of Object.keys(report.morris || {})) want.set(`morris:${m}`, 1);
   for (const m of Object.keys(report.sobol || {})) want.set(`sobol:${m}`, 2);
   return want;
+}
+
+// The submit form's design inputs as the page shows them, and the design object of its file.
+async function formDesign() {
+  const inputs = await page.$$eval('[data-design-field]', (es) => es.map((e) => ({
+    name: e.dataset.designField, label: e.parentElement.firstChild.textContent, min: e.min, max: e.max, step: e.step, value: e.value })));
+  const spec = JSON.parse(await page.inputValue('textarea[name=campaign_json]'));
+  return { inputs, spec };
+}
+
+// Switching the design shows the fields /api/designs lists for it (labels, ranges, starting
+// values: the suggested one, else the default), and the file follows: its design object holds
+// those fields, its factors levels or bounds as the design says; a value typed in stays when
+// the design changes to another with that field.
+async function checkDesignInputs(designs) {
+  const options = await page.$$eval('select[name=design] option', (os) => os.map((o) => o.value));
+  check(JSON.stringify(options) === JSON.stringify(designs.map((d) => d.name)), `the form offers the designs of /api/designs (${options.join(', ')})`);
+  const kinds = await page.evaluate(async () => Object.keys((await import(new URL('plots.js', location.href).href)).PLOT_KINDS));
+  for (const d of designs) {
+    check(d.plots.every((k) => kinds.includes(k)), `plots.js draws every figure of ${d.name} (${d.plots.join(', ')})`);
+    await page.selectOption('select[name=design]', d.name);
+    const { inputs, spec } = await formDesign();
+    const want = d.fields.map((f) => ({ name: f.name, label: f.label, min: String(f.min), max: String(f.max), step: f.even ? '2' : '',
+                                        value: String(f.suggested ?? f.default) }));
+    check(JSON.stringify(inputs) === JSON.stringify(want), `design ${d.name}: the form shows the fields [${d.fields.map((f) => f.label).join(', ')}] (got ${JSON.stringify(inputs)})`);
+    const object = { type: d.name, ...Object.fromEntries(want.map((f) => [f.name, Number(f.value)])) };
+    check(JSON.stringify(spec.design) === JSON.stringify(object), `design ${d.name}: the file's design is ${JSON.stringify(object)} (got ${JSON.stringify(spec.design)})`);
+    const other = d.factors === 'levels' ? 'bounds' : 'levels';
+    check(spec.factors.length > 0 && spec.factors.every((f) => d.factors in f && !(other in f)), `design ${d.name}: the factors give ${d.factors}`);
+    if (d.fields.length) await page.locator('form[aria-label="submit a campaign"]').screenshot({ path: join(shotDir, `form-${d.name}.png`) });
+  }
+  const withSeed = designs.filter((d) => d.fields.some((f) => f.name === 'seed'));
+  if (withSeed.length >= 2) {
+    await page.selectOption('select[name=design]', withSeed[0].name);
+    await page.fill('input[data-design-field=seed]', '11');
+    await page.selectOption('select[name=design]', withSeed[1].name);
+    const { inputs, spec } = await formDesign();
+    check(inputs.find((f) => f.name === 'seed').value === '11' && spec.design.seed === 11, `a typed seed stays from ${withSeed[0].name} to ${withSeed[1].name}`);
+  }
 }
 
 async function drawnPlots() {
@@ -143,6 +186,7 @@ try {
   check(standardLabel.includes('default for sensitivity'), `spreading-standard is labelled the default for sensitivity (${standardLabel})`);
   await page.selectOption('select[name=preset]', 'function');
   check(((await page.textContent('.preset-note')) || '') === '', 'no note for a preset the study did not judge');
+  await checkDesignInputs(await api('api/designs'));
   await page.selectOption('select[name=design]', 'oat');
   await page.fill('input[name=same_initial_state]', '2');
   await page.fill('input[name=name]', 'browser-form-oat');
