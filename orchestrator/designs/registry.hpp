@@ -21,9 +21,12 @@ struct CampaignPlan;
 // One integer field of the design object besides "type" ("n", "r", "levels", "seed").
 struct DesignField {
   const char* name;
+  const char* label;  // what the dashboard's form calls it, e.g. "r (trajectories)"
   long long min = 0, max = 0;
   std::optional<long long> fallback;  // the default; none: the field is required
-  void (*store)(DesignSpec& spec, long long value);
+  // The value the dashboard's form starts with; none: the default.
+  std::optional<long long> suggested = std::nullopt;
+  void (*store)(DesignSpec& spec, long long value) = nullptr;
   const char* even_reason = nullptr;  // set: the value must be even, for this reason
 };
 
@@ -53,9 +56,9 @@ struct DesignEntry {
   json (*analyse)(const CampaignPlan& plan, const PointValues& values, const std::string& metric,
                   std::vector<std::string>& notes) = nullptr;
   std::vector<ReportColumn> columns;  // the text table's; the first ranks the factors
-  // The dashboard figures that apply to its campaigns, as web_static/plots.js draws them:
-  // oat_effects, oat_rank, main_effect_rank (oatRankFigure with 'Main'), fidelity, scatter,
-  // regression, morris, sobol (the *Figure / *Figures functions of those names).
+  // The dashboard figures that apply to its campaigns, each drawn from the runs and this
+  // design's report section: oat_effects, oat_rank, main_effect_rank, fidelity, scatter,
+  // regression, morris, sobol (the kinds PLOT_KINDS of web_static/plots.js draws).
   std::vector<std::string> plots;
 };
 
@@ -69,9 +72,10 @@ const DesignEntry& design(const std::string& name);
 // with the field's path.
 DesignSpec parse_design_spec(ObjectReader design_object);
 
-// For the dashboard: [{"name", "factors": "levels" | "bounds", "around_reference",
-// "fields": [{"name", "min", "max", "default" | "required": true, "even"}],
-// "report_section", "plots"}], in the order of designs().
+// For the dashboard (GET /api/designs): [{"name", "factors": "levels" | "bounds",
+// "around_reference", "fields": [{"name", "label", "min", "max", "default" | "required": true,
+// "suggested", "even"}], "report_section", "plots"}], in the order of designs(). Each plot
+// reads the runs and the report's `report_section`.
 json designs_json();
 
 }  // namespace ss::campaign
