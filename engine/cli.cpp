@@ -18,52 +18,9 @@
 #include "engine/lammps_data.hpp"
 #include "engine/scene.hpp"
 #include "engine/scenes/spreading.hpp"
+#include "engine/util/file_io.hpp"
 
 namespace ss {
-
-std::string read_text_file(const std::string& path, const std::string& field) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError(field, "cannot open \"" + path + "\": " + std::strerror(errno));
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-void write_file_atomic(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw std::runtime_error("cannot write \"" + tmp + "\": " + std::strerror(errno));
-    f << text;
-    f.flush();
-    if (!f) throw std::runtime_error("write failed for \"" + tmp + "\"");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error("cannot rename to \"" + path + "\": " + std::strerror(errno));
-  }
-}
-
-void make_dirs(const std::string& path) {
-  std::string cur;
-  std::stringstream ss(path);
-  std::string part;
-  if (!path.empty() && path[0] == '/') cur = "/";
-  while (std::getline(ss, part, '/')) {
-    if (part.empty()) continue;
-    cur += part + "/";
-    if (::mkdir(cur.c_str(), 0755) != 0 && errno != EEXIST)
-      throw std::runtime_error("cannot create directory \"" + cur + "\": " + std::strerror(errno));
-  }
-}
-
-json parse_json_text(const std::string& text, const std::string& source) {
-  try {
-    return json::parse(text);
-  } catch (const json::exception& e) {  // parse_error, and out_of_range for 1e400
-    throw InputError(source, std::string("not valid JSON: ") + e.what());
-  }
-}
 
 namespace {
 
@@ -185,7 +142,7 @@ int cmd_sim(const std::vector<std::string>& args) {
     return kExitInvalid;
   }
   try {
-    make_dirs(out_dir);
+    make_directories(out_dir);
     RunOptions opts;
     opts.threads = threads;
     opts.out_dir = out_dir;
@@ -238,7 +195,7 @@ int cmd_worker(const std::vector<std::string>& args) {
     return kExitInvalid;
   }
   try {
-    make_dirs(out_dir);
+    make_directories(out_dir);
     RunOptions opts;
     opts.threads = threads;
     opts.out_dir = out_dir;
@@ -305,7 +262,7 @@ int cmd_analyze(const std::vector<std::string>& args) {
     for (size_t i = 0; i < d.size(); ++i) r[i] = 0.5 * d.diameter[i];
     json result = {{"status", "ok"}, {"reason", ""}, {"metrics", sp->analyze_state(d.x, d.y, d.z, r)},
                    {"series", json::object()}, {"state", state}};
-    make_dirs(out_dir);
+    make_directories(out_dir);
     write_file_atomic(out_dir + "/result.json", result.dump(2) + "\n");
     json summary = result["metrics"];
     summary.erase("H_map_um"), summary.erase("phi_map");

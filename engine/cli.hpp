@@ -1,6 +1,5 @@
 #pragma once
 // Engine subcommands of the `spreadsense` binary.
-#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -24,15 +23,5 @@ int cmd_worker(const std::vector<std::string>& args);
 // `analyze STATE --scene SCENE.json --out DIR`: bed metrics of a LAMMPS data file (from this
 // engine or any other DEM code) for a spreading scene's geometry; DIR/result.json.
 int cmd_analyze(const std::vector<std::string>& args);
-
-// Reads a JSON file; InputError naming the file on failure.
-std::string read_text_file(const std::string& path, const std::string& field);
-// Parses JSON text; InputError naming `source` on anything the parser refuses, including a
-// number too large for a double (nlohmann reports that as out_of_range, not parse_error).
-nlohmann::json parse_json_text(const std::string& text, const std::string& source);
-// Writes via a temporary file and rename, so readers never see a partial file.
-void write_file_atomic(const std::string& path, const std::string& text);
-// mkdir -p
-void make_dirs(const std::string& path);
 
 }  // namespace ss

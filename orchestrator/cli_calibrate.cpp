@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "engine/cli.hpp"
+#include "engine/util/file_io.hpp"
 #include "orchestrator/calibrate.hpp"
 #include "orchestrator/cli_util.hpp"
 

@@ -10,6 +10,7 @@
 #include <optional>
 
 #include "engine/cli.hpp"
+#include "engine/util/file_io.hpp"
 #include "orchestrator/campaign_plan.hpp"
 #include "orchestrator/cli_util.hpp"
 #include "orchestrator/executor_factory.hpp"

@@ -17,7 +17,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "engine/cli.hpp"
+#include "engine/util/file_io.hpp"
 
 namespace ss::campaign {
 
@@ -34,17 +34,6 @@ bool is_hex_hash(const std::string& s) {
   });
 }
 
-std::string file_tail(const std::string& path, std::size_t max_bytes) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return {};
-  std::stringstream ss;
-  ss << f.rdbuf();
-  std::string text = ss.str();
-  if (text.size() > max_bytes) text = "..." + text.substr(text.size() - max_bytes);
-  while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
-  return text;
-}
-
 }  // namespace
 
 LocalExecutor::LocalExecutor(LocalExecutorOptions options) : options_(std::move(options)) {
@@ -55,7 +44,7 @@ LocalExecutor::LocalExecutor(LocalExecutorOptions options) : options_(std::move(
     throw std::runtime_error("threads_per_worker must be in [1, 256]");
   if (options_.nice < 0 || options_.nice > 19)
     throw std::runtime_error("nice must be in [0, 19], got " + std::to_string(options_.nice));
-  make_dirs(options_.work_dir);
+  make_directories(options_.work_dir);
 }
 
 LocalExecutor::~LocalExecutor() {
@@ -87,7 +76,7 @@ JobHandle LocalExecutor::submit(const Job& job) {
     throw std::runtime_error("run hash '" + job.run_hash + "' is not lowercase hex");
   const std::string job_dir = options_.work_dir + "/" + job.run_hash;
   const std::string out_dir = job_dir + "/attempt-" + std::to_string(job.attempt);
-  make_dirs(out_dir);
+  make_directories(out_dir);
   const std::string job_file = job_dir + "/job.json";
   write_file_atomic(job_file, job.scene_json);
   std::remove((out_dir + "/result.json").c_str());  // never read a previous run's result
@@ -289,7 +278,7 @@ std::vector<FinishedJob> LocalExecutor::poll(double wait_s) {
       f.result_path = it->out_dir + "/result.json";
       f.error = it->error;
       if (f.error.empty() && !(f.end == FinishedJob::End::exited && f.exit_code == 0))
-        f.error = file_tail(it->out_dir + "/stderr.log", 600);
+        f.error = text_tail(read_file_if_readable(it->out_dir + "/stderr.log").value_or(""), 600);
       f.wall_s = now_s() - it->started;
       finished.push_back(std::move(f));
       it = procs_.erase(it);

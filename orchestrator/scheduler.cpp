@@ -12,6 +12,8 @@
 #include <set>
 #include <sstream>
 
+#include "engine/util/file_io.hpp"
+
 namespace ss::campaign {
 
 namespace {
@@ -23,16 +25,6 @@ double now_s() {
 
 // Requeues that are not the run's fault (orchestrator stopped) must never exhaust its attempts.
 constexpr int kAlwaysRequeue = INT_MAX;
-
-std::optional<json> read_result(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return std::nullopt;
-  std::stringstream ss;
-  ss << f.rdbuf();
-  auto j = json::parse(ss.str(), nullptr, false);
-  if (j.is_discarded() || !j.is_object()) return std::nullopt;
-  return j;
-}
 
 std::string signal_name(int sig) {
   return "signal " + std::to_string(sig) + " (" + std::string(::strsignal(sig)) + ")";
@@ -118,7 +110,7 @@ Scheduler::Scheduler(db::Store& store, Executor& executor, SchedulerOptions opti
 bool Scheduler::keep_finished_result(std::int64_t campaign_id, const Job& job) {
   const std::string path = executor_.result_path(job);
   if (path.empty()) return false;
-  const auto result = read_result(path);
+  const auto result = read_json_object_file(path);
   if (!result) return false;
   const db::RunResult r = result_from_json(*result, 0);
   if (r.status != db::RunStatus::done && r.status != db::RunStatus::unstable) return false;
@@ -231,7 +223,7 @@ void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
   // A worker that finished before the stop reached it (exit 0 or 3, a valid result): its result
   // stands. Queueing it again would compute the run a second time after a restart.
   if (f.cancelled && f.end == FinishedJob::End::exited && (f.exit_code == 0 || f.exit_code == 3)) {
-    if (const auto result = read_result(f.result_path)) {
+    if (const auto result = read_json_object_file(f.result_path)) {
       db::RunResult r = result_from_json(*result, f.wall_s);
       if (r.status == db::RunStatus::done || r.status == db::RunStatus::unstable) {
         store_.record_result(f.run_hash, r);
@@ -266,7 +258,7 @@ void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
     retry(campaign_id, f.run_hash, "worker lost: " + f.error + attempt, options_.max_attempts);
     return;
   }
-  const auto result = read_result(f.result_path);
+  const auto result = read_json_object_file(f.result_path);
   if (f.exit_code == 2) {
     // Invalid input does not get better with retries.
     retry(campaign_id, f.run_hash, "invalid job: " + f.error, 1);

@@ -22,7 +22,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "engine/cli.hpp"
+#include "engine/util/file_io.hpp"
 #include "engine/input_error.hpp"
 
 extern char** environ;
@@ -50,28 +50,6 @@ bool is_hex_hash(const std::string& s) {
 bool is_digits(const std::string& s) {
   return !s.empty() && s.size() <= 18 &&
          std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
-}
-
-std::optional<std::string> read_text(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return std::nullopt;
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-std::optional<json> read_json_object(const std::string& path) {
-  const auto text = read_text(path);
-  if (!text) return std::nullopt;
-  auto j = json::parse(*text, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) return std::nullopt;
-  return j;
-}
-
-std::string tail(std::string text, std::size_t max_bytes) {
-  while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
-  if (text.size() > max_bytes) text = "..." + text.substr(text.size() - max_bytes);
-  return text;
 }
 
 // A path that may travel as an argument and into sbatch's --output pattern: absolute, printable,
@@ -441,7 +419,7 @@ SlurmExecutor::SlurmExecutor(SlurmExecutorOptions options) : options_(std::move(
   validate(options_);
   while (options_.shared_dir.size() > 1 && options_.shared_dir.back() == '/')
     options_.shared_dir.pop_back();
-  make_dirs(options_.shared_dir + "/batches");
+  make_directories(options_.shared_dir + "/batches");
 }
 
 std::string SlurmExecutor::tool(const std::string& name) const {
@@ -490,7 +468,7 @@ JobHandle SlurmExecutor::submit(const Job& job) {
     throw std::runtime_error("attempt " + std::to_string(job.attempt) + " out of range");
   const std::string job_dir = options_.shared_dir + "/" + job.run_hash;
   const std::string out_dir = job_dir + "/attempt-" + std::to_string(job.attempt);
-  make_dirs(out_dir);
+  make_directories(out_dir);
   write_file_atomic(job_dir + "/job.json", job.scene_json);
   // Never read a previous submission's files as this one's.
   for (const char* f : {"result.json", "status.json", "slurm.json"})
@@ -523,7 +501,7 @@ void SlurmExecutor::flush_submissions() {
   }
   std::string error;
   try {
-    make_dirs(batch_dir);
+    make_directories(batch_dir);
     write_file_atomic(batch_dir + "/manifest", manifest);
     write_file_atomic(batch_dir + "/task.sh", slurm_task_script());
     ::chmod((batch_dir + "/task.sh").c_str(), 0755);
@@ -540,7 +518,7 @@ void SlurmExecutor::flush_submissions() {
       array_job = id;
     } else {
       error = "sbatch failed" + (r.rc > 0 ? " (exit " + std::to_string(r.rc) + ")" : "") + ": " +
-              tail(r.err.empty() ? r.out : r.err, 600);
+              text_tail(r.err.empty() ? r.out : r.err, 600);
     }
   }
   for (std::size_t i = 0; i < batch.size(); ++i) {
@@ -582,8 +560,8 @@ FinishedJob SlurmExecutor::finish(const Task& t, const TaskEnd& e) const {
   f.attempt = t.job.attempt;
   f.result_path = t.out_dir + "/result.json";
   TaskEnd end = e;
-  end.result_valid = read_json_object(f.result_path).has_value();
-  const auto status = read_json_object(t.out_dir + "/status.json");
+  end.result_valid = read_json_object_file(f.result_path).has_value();
+  const auto status = read_json_object_file(t.out_dir + "/status.json");
   if (status && status->contains("exit_code") && (*status)["exit_code"].is_number_integer())
     end.status_exit_code = (*status)["exit_code"].get<int>();
   apply_task_end(end, f);
@@ -596,14 +574,14 @@ FinishedJob SlurmExecutor::finish(const Task& t, const TaskEnd& e) const {
   if (f.end == FinishedJob::End::exited && f.exit_code != 0) {
     for (const auto& line : [&] {
            std::vector<std::string> lines;
-           std::istringstream in(read_text(t.out_dir + "/stdout.log").value_or(""));
+           std::istringstream in(read_file_if_readable(t.out_dir + "/stdout.log").value_or(""));
            for (std::string l; std::getline(in, l);) lines.push_back(l);
            return lines;
          }()) {
       const auto j = json::parse(line, nullptr, false);
       if (j.is_object() && j.value("event", "") == "error") f.error = j.value("message", "");
     }
-    if (f.error.empty()) f.error = tail(read_text(t.out_dir + "/stderr.log").value_or(""), 600);
+    if (f.error.empty()) f.error = text_tail(read_file_if_readable(t.out_dir + "/stderr.log").value_or(""), 600);
   }
   return f;
 }
@@ -682,7 +660,7 @@ void SlurmExecutor::refresh(std::vector<FinishedJob>& finished) {
         // Slurm unreachable: wait.
       } else {
         // 3. The status file: Slurm no longer knows the task.
-        if (read_json_object(t.out_dir + "/status.json")) {
+        if (read_json_object_file(t.out_dir + "/status.json")) {
           end = TaskEnd{};
         } else if (t.cancel_sent) {
           // Cancelled while pending: it never ran, and Slurm drops such tasks at once.
@@ -786,7 +764,7 @@ bool SlurmExecutor::adopt(const Job& job, const JobHandle& handle) {
   if (!is_hex_hash(job.run_hash) || job.attempt < 1) return false;
   const std::string out_dir =
       options_.shared_dir + "/" + job.run_hash + "/attempt-" + std::to_string(job.attempt);
-  const auto record = read_json_object(out_dir + "/slurm.json");
+  const auto record = read_json_object_file(out_dir + "/slurm.json");
   // No record: the previous orchestrator died before sbatch accepted the job.
   if (!record || !(*record)["handle"].is_number_integer() ||
       (*record)["handle"].get<std::int64_t>() != handle.id ||
@@ -803,7 +781,7 @@ bool SlurmExecutor::adopt(const Job& job, const JobHandle& handle) {
   t.submitted = now_s();
   // Still known to Slurm, or finished with a status file: ours to report. Otherwise it is gone
   // (finished long ago without a trace, or never ran) and the run must be queued again.
-  if (!read_json_object(out_dir + "/status.json")) {
+  if (!read_json_object_file(out_dir + "/status.json")) {
     const auto s = run_tool({tool("scontrol"), "--oneliner", "show", "job", slurm_id(t)},
                             options_.tool_timeout_s);
     if (says_invalid_job(s)) return false;

@@ -7,7 +7,7 @@
 #include <string>
 #include <string_view>
 
-#include "engine/cli.hpp"
+#include "engine/util/file_io.hpp"
 #include "engine/input_error.hpp"
 
 namespace ss::fuzz {
