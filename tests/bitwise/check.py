@@ -212,12 +212,17 @@ def produce(exe, root, selected, cache):
                 fh.write(text)
         open(os.path.join(tmp, ".complete"), "w").close()
         os.makedirs(os.path.join(root, name), exist_ok=True)
-        if not cache:
+        # A run stopped from outside (a signal, or the cancelled status 4) is never cached.
+        stopped = any(k.endswith("exit") and (v.strip() == "4" or v.strip().startswith("-")) for k, v in arts.items())
+        if cache and stopped:
+            print("  %-28s stopped from outside: not cached" % name, flush=True)
+        elif not cache:
             shutil.rmtree(adir, ignore_errors=True)
-        try:
-            os.rename(tmp, adir)
-        except OSError:  # another check cached it first: the same binary gives the same bytes
-            pass
+        if not (cache and stopped):
+            try:
+                os.rename(tmp, adir)
+            except OSError:  # another check cached it first: the same binary gives the same bytes
+                pass
         result[name] = arts
         bad = [k for k in arts if k.endswith("exit") and arts[k].strip() not in ("0",)]
         print("  %-28s %6.1f s%s" % (name, wall, ("  (exit " + ", ".join(arts[k].strip() for k in bad) + ")") if bad else ""),
