@@ -8,6 +8,8 @@
 #include <utility>
 
 #include "db/schema.hpp"
+#include "engine/util/clock.hpp"
+#include "engine/util/hex.hpp"
 
 namespace ss::db {
 
@@ -30,11 +32,6 @@ constexpr std::array<std::pair<CampaignStatus, std::string_view>, 5> kCampaignSt
     {CampaignStatus::cancelled, "cancelled"},
 }};
 
-double now_unix() {
-  using namespace std::chrono;
-  return duration<double>(system_clock::now().time_since_epoch()).count();
-}
-
 // Locks the Store and prefixes any DbError with the operation's name, so a message from deep
 // inside (a constraint, a busy lock) still says which call failed.
 template <class F>
@@ -45,14 +42,6 @@ auto guarded(std::mutex& mutex, std::string_view operation, F&& body) {
   } catch (const DbError& e) {
     throw DbError(std::string(operation) + ": " + e.what(), e.code());
   }
-}
-
-bool is_lowercase_hex(std::string_view s) {
-  if (s.empty() || s.size() > 128) return false;
-  for (char c : s) {
-    if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return false;
-  }
-  return true;
 }
 
 std::string id_text(std::int64_t id) { return std::to_string(id); }
@@ -281,7 +270,7 @@ std::int64_t Store::create_campaign(std::string_view name, std::string_view spec
                                     const std::vector<PointRun>& points) {
   return guarded(mutex_, "create_campaign", [&] {
     Transaction tx(conn_);
-    const double now = now_unix();
+    const double now = unix_seconds();
     auto insert_campaign = conn_.prepare(
         "INSERT INTO campaigns (name, spec_json, status, created_at, updated_at) "
         "VALUES (?, ?, 'queued', ?, ?)");
@@ -300,7 +289,7 @@ void Store::add_campaign_points(std::int64_t campaign_id, const std::vector<Poin
       throw DbError("campaign " + id_text(campaign_id) + " is cancelled; it takes no new points");
     insert_points(campaign_id, points);
     auto touch = conn_.prepare("UPDATE campaigns SET updated_at = ? WHERE id = ?");
-    touch.bind_all(now_unix(), campaign_id).run();
+    touch.bind_all(unix_seconds(), campaign_id).run();
     tx.commit();
   });
 }
@@ -352,7 +341,7 @@ void Store::set_campaign_status(std::int64_t id, CampaignStatus status) {
       throw DbError("campaign " + id_text(id) + " is cancelled; its status can no longer change");
     }
     auto s = conn_.prepare("UPDATE campaigns SET status = ?, updated_at = ? WHERE id = ?");
-    s.bind_all(to_string(status), now_unix(), id).run();
+    s.bind_all(to_string(status), unix_seconds(), id).run();
     tx.commit();
   });
 }
@@ -419,7 +408,7 @@ std::int64_t Store::cancel_campaign(std::int64_t campaign_id) {
       throw DbError("campaign " + id_text(campaign_id) + " is " + std::string(to_string(status)) +
                     "; only queued or running campaigns can be cancelled");
     }
-    const double now = now_unix();
+    const double now = unix_seconds();
     auto mark =
         conn_.prepare("UPDATE campaigns SET status = 'cancelled', updated_at = ? WHERE id = ?");
     mark.bind_all(now, campaign_id).run();
@@ -456,7 +445,7 @@ std::optional<Run> Store::claim_next_run(std::int64_t campaign_id, std::int64_t 
     auto take = conn_.prepare(
         "UPDATE runs SET status = 'running', attempts = attempts + 1, worker_pid = ?, "
         "started_at = ?, ended_at = NULL, wall_time_s = NULL WHERE hash = ? AND status = 'queued'");
-    take.bind_all(worker_pid, now_unix(), hash).run();
+    take.bind_all(worker_pid, unix_seconds(), hash).run();
     if (conn_.changes() != 1) throw DbError("run " + hash + " changed while being claimed");
     auto run = load_run(conn_, hash);
     tx.commit();
@@ -480,7 +469,7 @@ void Store::record_result(std::string_view run_hash, const RunResult& result) {
     auto update = conn_.prepare(
         "UPDATE runs SET status = ?, ended_at = ?, wall_time_s = ?, reason = ? WHERE hash = ?");
     update
-        .bind_all(to_string(result.status), now_unix(), result.wall_time_s, result.reason, run_hash)
+        .bind_all(to_string(result.status), unix_seconds(), result.wall_time_s, result.reason, run_hash)
         .run();
     conn_.prepare("DELETE FROM metrics WHERE run_hash = ?").bind_all(run_hash).run();
     conn_.prepare("DELETE FROM series WHERE run_hash = ?").bind_all(run_hash).run();
@@ -526,7 +515,7 @@ RunStatus Store::fail_or_requeue(std::string_view run_hash, std::string_view rea
       s.bind_all(reason, run_hash).run();
     } else {
       auto s = conn_.prepare("UPDATE runs SET status = ?, reason = ?, ended_at = ? WHERE hash = ?");
-      s.bind_all(to_string(next), reason, now_unix(), run_hash).run();
+      s.bind_all(to_string(next), reason, unix_seconds(), run_hash).run();
     }
     tx.commit();
     return next;
@@ -548,7 +537,7 @@ std::int64_t Store::requeue_running() {
         "UPDATE runs SET status = 'cancelled', ended_at = ?, "
         "reason = 'cancelled: its orchestrator stopped and no active campaign needs it' "
         "WHERE status = 'running'");
-    cancel.bind_all(now_unix()).run();
+    cancel.bind_all(unix_seconds()).run();
     tx.commit();
     return requeued;
   });
@@ -566,7 +555,7 @@ bool Store::set_run_worker(std::string_view run_hash, std::int64_t worker_pid,
     if (updated && log_campaign_id) {
       auto e = conn_.prepare(
           "INSERT INTO events (ts, campaign_id, run_hash, kind, message) VALUES (?, ?, ?, ?, ?)");
-      e.bind_all(now_unix(), *log_campaign_id, run_hash, "run_started",
+      e.bind_all(unix_seconds(), *log_campaign_id, run_hash, "run_started",
                  "attempt " + std::to_string(attempts) + ", worker " + std::to_string(worker_pid))
           .run();
     }
@@ -582,7 +571,7 @@ bool Store::cancel_run(std::string_view run_hash, std::string_view reason) {
     auto s = conn_.prepare(
         "UPDATE runs SET status = 'cancelled', reason = ?, ended_at = ? "
         "WHERE hash = ? AND status IN ('queued', 'running')");
-    s.bind_all(reason, now_unix(), run_hash).run();
+    s.bind_all(reason, unix_seconds(), run_hash).run();
     const bool cancelled = conn_.changes() == 1;
     tx.commit();
     return cancelled;
@@ -681,7 +670,7 @@ void require_calibration(Connection& conn, std::int64_t id) {
 
 std::int64_t Store::create_calibration(std::string_view name, std::string_view spec_json) {
   return guarded(mutex_, "create_calibration", [&] {
-    const double now = now_unix();
+    const double now = unix_seconds();
     auto s = conn_.prepare(
         "INSERT INTO calibrations (name, spec_json, status, created_at, updated_at) "
         "VALUES (?, ?, 'queued', ?, ?)");
@@ -713,7 +702,7 @@ void Store::set_calibration_campaign(std::int64_t id, std::int64_t campaign_id) 
     Transaction tx(conn_);
     require_calibration(conn_, id);
     auto s = conn_.prepare("UPDATE calibrations SET campaign_id = ?, updated_at = ? WHERE id = ?");
-    s.bind_all(campaign_id, now_unix(), id).run();
+    s.bind_all(campaign_id, unix_seconds(), id).run();
     tx.commit();
   });
 }
@@ -727,7 +716,7 @@ void Store::set_calibration_status(std::int64_t id, CalibrationStatus status,
     auto s = conn_.prepare(
         "UPDATE calibrations SET status = ?, reason = ?, result_json = coalesce(?, result_json), "
         "updated_at = ? WHERE id = ?");
-    s.bind_all(to_string(status), std::string(reason), result_json, now_unix(), id).run();
+    s.bind_all(to_string(status), std::string(reason), result_json, unix_seconds(), id).run();
     tx.commit();
   });
 }
@@ -773,7 +762,7 @@ std::int64_t Store::add_event(std::string_view kind, std::string_view message,
   return guarded(mutex_, "add_event", [&] {
     auto s = conn_.prepare(
         "INSERT INTO events (ts, campaign_id, run_hash, kind, message) VALUES (?, ?, ?, ?, ?)");
-    s.bind_all(now_unix(), campaign_id, run_hash, kind, message).run();
+    s.bind_all(unix_seconds(), campaign_id, run_hash, kind, message).run();
     return conn_.last_insert_rowid();
   });
 }

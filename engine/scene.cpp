@@ -4,15 +4,9 @@
 
 #include <sys/resource.h>
 
-#include <chrono>
 #include <cmath>
 
 namespace ss {
-
-double wall_clock() {
-  using namespace std::chrono;
-  return duration<double>(steady_clock::now().time_since_epoch()).count();
-}
 
 json Result::to_json() const {
   json j;
@@ -197,12 +191,12 @@ void finish_result(Result& res, const System& sys, double wall_s, int64_t steps)
 }
 
 ProgressReporter::ProgressReporter(const RunOptions& opts, size_t particles)
-    : opts_(opts), particles_(particles), start_(wall_clock()) {}
+    : opts_(opts), particles_(particles), start_(monotonic_seconds()) {}
 
 void ProgressReporter::update(const std::string& phase, double sim_time, double fraction,
                               int64_t steps_done) {
   if (!opts_.progress) return;
-  const double now = wall_clock();
+  const double now = monotonic_seconds();
   // Throttled, except that a new phase is always reported.
   if (last_ >= 0 && now - last_ < 0.25 && fraction < 1.0 && phase == last_phase_) return;
   last_ = now;

@@ -11,6 +11,7 @@
 
 #include "engine/input_error.hpp"
 #include "engine/system.hpp"
+#include "engine/util/clock.hpp"
 
 namespace ss {
 
@@ -95,8 +96,6 @@ class ProgressReporter {
   double start_, last_ = -1;
   std::string last_phase_;
 };
-
-double wall_clock();
 
 // Kinds, one file each under engine/scenes/.
 std::unique_ptr<Scene> parse_collision(ObjectReader& r);

@@ -3,39 +3,9 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "engine/util/statistics.hpp"
+
 namespace ss::sa {
-
-double two_sided_z(double conf_level) {
-  if (!(conf_level > 0.0 && conf_level < 1.0))
-    throw std::invalid_argument("conf_level must be in (0, 1), got " + std::to_string(conf_level));
-  // Bisection on P(|Z| > z) = erfc(z / sqrt 2): monotone, and exact to double precision.
-  double lo = 0.0, hi = 40.0;
-  for (int it = 0; it < 200; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    if (std::erfc(mid / std::sqrt(2.0)) > 1.0 - conf_level)
-      lo = mid;
-    else
-      hi = mid;
-  }
-  return 0.5 * (lo + hi);
-}
-
-namespace {
-
-double mean(const std::vector<double>& v) {
-  double s = 0.0;
-  for (double x : v) s += x;
-  return s / static_cast<double>(v.size());
-}
-
-double stdev(const std::vector<double>& v) {  // divisor n - 1
-  const double m = mean(v);
-  double s = 0.0;
-  for (double x : v) s += (x - m) * (x - m);
-  return std::sqrt(s / static_cast<double>(v.size() - 1));
-}
-
-}  // namespace
 
 MorrisResult analyze_morris(const doe::Problem& problem, const doe::MorrisDesign& design,
                             const std::vector<double>& y, std::uint64_t seed, std::size_t n_boot,
@@ -75,13 +45,13 @@ MorrisResult analyze_morris(const doe::Problem& problem, const doe::MorrisDesign
     for (std::size_t t = 0; t < r; ++t) abs_ee[t] = std::abs(ee[i][t]);
     res.mu.push_back(mean(ee[i]));
     res.mu_star.push_back(mean(abs_ee));
-    res.sigma.push_back(stdev(ee[i]));
+    res.sigma.push_back(sample_stdev(ee[i]));
     for (auto& b : boot) {
       double s = 0.0;
       for (std::size_t t = 0; t < r; ++t) s += abs_ee[rng.below(r)];
       b = s / static_cast<double>(r);
     }
-    res.mu_star_conf.push_back(z * stdev(boot));
+    res.mu_star_conf.push_back(z * sample_stdev(boot));
   }
   return res;
 }

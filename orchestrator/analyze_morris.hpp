@@ -28,7 +28,4 @@ MorrisResult analyze_morris(const doe::Problem& problem, const doe::MorrisDesign
                             const std::vector<double>& y, std::uint64_t seed,
                             std::size_t n_boot = 1000, double conf_level = 0.95);
 
-// Normal quantile for a two-sided interval: z with P(|Z| <= z) = conf_level.
-double two_sided_z(double conf_level);
-
 }  // namespace ss::sa

@@ -2,26 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 #include <stdexcept>
 
+#include "engine/util/statistics.hpp"
+
 namespace ss::sa {
-
-namespace {
-
-double mean(const std::vector<double>& v) {
-  return std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
-}
-
-double stdev(const std::vector<double>& v) {  // divisor n - 1; 0 for a single value
-  if (v.size() < 2) return 0.0;
-  const double m = mean(v);
-  double s = 0.0;
-  for (double x : v) s += (x - m) * (x - m);
-  return std::sqrt(s / static_cast<double>(v.size() - 1));
-}
-
-}  // namespace
 
 OatResult analyze_oat(const doe::Problem& problem, const doe::OatDesign& design,
                       const std::vector<std::vector<double>>& y, double noise_std) {
@@ -57,7 +42,7 @@ OatResult analyze_oat(const doe::Problem& problem, const doe::OatDesign& design,
     for (std::size_t k : rows) {
       e.levels.push_back(design.points[k][i]);
       e.mean.push_back(mean(y[k]));
-      e.stdev.push_back(stdev(y[k]));
+      e.stdev.push_back(sample_stdev(y[k]));
       e.n.push_back(y[k].size());
     }
     const auto [lo, hi] = std::minmax_element(e.mean.begin(), e.mean.end());
@@ -75,7 +60,7 @@ OatResult analyze_oat(const doe::Problem& problem, const doe::OatDesign& design,
         "oat: noise_std from the reference needs at least 2 replicates in y[0]");
   for (double v : y[0])
     if (!std::isfinite(v)) throw std::invalid_argument("oat: y[0] holds a non-finite value");
-  return analyze_oat(problem, design, y, stdev(y[0]));
+  return analyze_oat(problem, design, y, sample_stdev(y[0]));
 }
 
 nlohmann::json OatResult::to_json() const {

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "orchestrator/analyze_morris.hpp"  // two_sided_z
+#include "engine/util/statistics.hpp"
 
 namespace ss::sa {
 
@@ -38,15 +38,6 @@ Indices estimate(const doe::SaltelliLayout& L, const std::vector<double>& y,
     out.st[i] = 0.5 * st / n / var;
   }
   return out;
-}
-
-double stdev(const std::vector<double>& v) {  // divisor n - 1
-  double m = 0.0;
-  for (double x : v) m += x;
-  m /= static_cast<double>(v.size());
-  double s = 0.0;
-  for (double x : v) s += (x - m) * (x - m);
-  return std::sqrt(s / static_cast<double>(v.size() - 1));
 }
 
 }  // namespace
@@ -103,8 +94,8 @@ SobolResult analyze_sobol(const doe::Problem& problem, const doe::SaltelliLayout
   res.S1 = point.s1;
   res.ST = point.st;
   for (std::size_t i = 0; i < layout.d; ++i) {
-    res.S1_conf.push_back(z * stdev(boot_s1[i]));
-    res.ST_conf.push_back(z * stdev(boot_st[i]));
+    res.S1_conf.push_back(z * sample_stdev(boot_s1[i]));
+    res.ST_conf.push_back(z * sample_stdev(boot_st[i]));
   }
   return res;
 }

@@ -17,24 +17,11 @@
 #include <stdexcept>
 #include <thread>
 
+#include "engine/util/clock.hpp"
 #include "engine/util/file_io.hpp"
+#include "engine/util/hex.hpp"
 
 namespace ss::campaign {
-
-namespace {
-
-double now_s() {
-  using namespace std::chrono;
-  return duration<double>(steady_clock::now().time_since_epoch()).count();
-}
-
-bool is_hex_hash(const std::string& s) {
-  return !s.empty() && s.size() <= 128 && std::all_of(s.begin(), s.end(), [](char c) {
-    return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
-  });
-}
-
-}  // namespace
 
 LocalExecutor::LocalExecutor(LocalExecutorOptions options) : options_(std::move(options)) {
   if (options_.workers == 0) options_.workers = std::max(1u, std::thread::hardware_concurrency());
@@ -48,7 +35,7 @@ LocalExecutor::LocalExecutor(LocalExecutorOptions options) : options_(std::move(
 }
 
 LocalExecutor::~LocalExecutor() {
-  const double now = now_s();
+  const double now = monotonic_seconds();
   for (auto& p : procs_) stop(p, now);
   const double give_up = now + options_.kill_grace_s + 1;
   while (!procs_.empty()) {
@@ -62,8 +49,8 @@ LocalExecutor::~LocalExecutor() {
         ++it;
       }
     }
-    enforce_deadlines(now_s());
-    if (now_s() > give_up) break;  // SIGKILLed children are reaped by init after we exit
+    enforce_deadlines(monotonic_seconds());
+    if (monotonic_seconds() > give_up) break;  // SIGKILLed children are reaped by init after we exit
     if (!procs_.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   for (auto& p : procs_)
@@ -72,7 +59,7 @@ LocalExecutor::~LocalExecutor() {
 
 JobHandle LocalExecutor::submit(const Job& job) {
   // The hash names directories: only validated hex may reach a path or argv.
-  if (!is_hex_hash(job.run_hash))
+  if (!is_lowercase_hex(job.run_hash))
     throw std::runtime_error("run hash '" + job.run_hash + "' is not lowercase hex");
   const std::string job_dir = options_.work_dir + "/" + job.run_hash;
   const std::string out_dir = job_dir + "/attempt-" + std::to_string(job.attempt);
@@ -152,14 +139,14 @@ JobHandle LocalExecutor::submit(const Job& job) {
   p.pid = pid;
   p.out_fd = fds[0];
   p.out_dir = out_dir;
-  p.started = now_s();
+  p.started = monotonic_seconds();
   p.deadline = p.started + job.timeout_s;
   procs_.push_back(std::move(p));
   return JobHandle{pid};
 }
 
 std::string LocalExecutor::result_path(const Job& job) const {
-  if (!is_hex_hash(job.run_hash) || job.attempt < 1) return {};
+  if (!is_lowercase_hex(job.run_hash) || job.attempt < 1) return {};
   return options_.work_dir + "/" + job.run_hash + "/attempt-" + std::to_string(job.attempt) +
          "/result.json";
 }
@@ -225,7 +212,7 @@ void LocalExecutor::enforce_deadlines(double now) {
 
 std::vector<FinishedJob> LocalExecutor::poll(double wait_s) {
   std::vector<FinishedJob> finished;
-  const double until = now_s() + std::max(0.0, wait_s);
+  const double until = monotonic_seconds() + std::max(0.0, wait_s);
   while (!procs_.empty()) {
     std::vector<pollfd> fds;
     bool awaiting_reap = false;
@@ -236,7 +223,7 @@ std::vector<FinishedJob> LocalExecutor::poll(double wait_s) {
         awaiting_reap = true;  // EOF seen: the exit status is due any moment
       }
     }
-    const double now = now_s();
+    const double now = monotonic_seconds();
     double wait = std::max(0.0, until - now);
     for (const auto& p : procs_) {
       const double next = p.term_sent >= 0 ? p.term_sent + options_.kill_grace_s : p.deadline;
@@ -279,12 +266,12 @@ std::vector<FinishedJob> LocalExecutor::poll(double wait_s) {
       f.error = it->error;
       if (f.error.empty() && !(f.end == FinishedJob::End::exited && f.exit_code == 0))
         f.error = text_tail(read_file_if_readable(it->out_dir + "/stderr.log").value_or(""), 600);
-      f.wall_s = now_s() - it->started;
+      f.wall_s = monotonic_seconds() - it->started;
       finished.push_back(std::move(f));
       it = procs_.erase(it);
     }
-    enforce_deadlines(now_s());
-    if (!finished.empty() || now_s() >= until) break;
+    enforce_deadlines(monotonic_seconds());
+    if (!finished.empty() || monotonic_seconds() >= until) break;
   }
   return finished;
 }
@@ -293,7 +280,7 @@ void LocalExecutor::cancel(const JobHandle& handle) {
   for (auto& p : procs_) {
     if (p.pid == handle.id) {
       p.cancelled = true;
-      stop(p, now_s());
+      stop(p, monotonic_seconds());
     }
   }
 }

@@ -3,7 +3,6 @@
 #include <signal.h>
 #include <unistd.h>
 
-#include <chrono>
 #include <climits>
 #include <cmath>
 #include <cstring>
@@ -12,16 +11,12 @@
 #include <set>
 #include <sstream>
 
+#include "engine/util/clock.hpp"
 #include "engine/util/file_io.hpp"
 
 namespace ss::campaign {
 
 namespace {
-
-double now_s() {
-  using namespace std::chrono;
-  return duration<double>(steady_clock::now().time_since_epoch()).count();
-}
 
 // Requeues that are not the run's fault (orchestrator stopped) must never exhaust its attempts.
 constexpr int kAlwaysRequeue = INT_MAX;
@@ -285,7 +280,7 @@ void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
 
 void Scheduler::report(std::int64_t campaign_id, bool force) {
   if (!options_.on_progress) return;
-  const double now = now_s();
+  const double now = monotonic_seconds();
   if (!force && last_report_ >= 0 && now - last_report_ < 0.25) return;
   last_report_ = now;
   options_.on_progress(campaign_state(store_, campaign_id));
@@ -302,7 +297,7 @@ db::CampaignStatus Scheduler::run(std::int64_t campaign_id) {
 
   const auto stopping = [&] { return options_.stop && options_.stop->load(); };
   bool cancelling = false, stop_sent = false;
-  double last_check = now_s();
+  double last_check = monotonic_seconds();
   for (;;) {
     if (stopping() && !stop_sent) {
       stop_sent = true;
@@ -314,9 +309,9 @@ db::CampaignStatus Scheduler::run(std::int64_t campaign_id) {
       }
       for (auto& [hash, f] : in_flight_) executor_.cancel(f.handle);
     }
-    if (now_s() - last_check >= options_.store_check_s) {
+    if (monotonic_seconds() - last_check >= options_.store_check_s) {
       check_store(campaign_id, cancelling);
-      last_check = now_s();
+      last_check = monotonic_seconds();
     }
     bool queue_empty = false;
     while (!cancelling && !stop_sent && executor_.running() < executor_.slots()) {

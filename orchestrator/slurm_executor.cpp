@@ -22,7 +22,9 @@
 #include <stdexcept>
 #include <thread>
 
+#include "engine/util/clock.hpp"
 #include "engine/util/file_io.hpp"
+#include "engine/util/hex.hpp"
 #include "engine/input_error.hpp"
 
 extern char** environ;
@@ -30,22 +32,6 @@ extern char** environ;
 namespace ss::campaign {
 
 namespace {
-
-double now_s() {
-  using namespace std::chrono;
-  return duration<double>(steady_clock::now().time_since_epoch()).count();
-}
-
-std::int64_t epoch_us() {
-  using namespace std::chrono;
-  return duration_cast<microseconds>(system_clock::now().time_since_epoch()).count();
-}
-
-bool is_hex_hash(const std::string& s) {
-  return !s.empty() && s.size() <= 128 && std::all_of(s.begin(), s.end(), [](char c) {
-    return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
-  });
-}
 
 bool is_digits(const std::string& s) {
   return !s.empty() && s.size() <= 18 &&
@@ -114,7 +100,7 @@ ToolResult run_tool(const std::vector<std::string>& args, double timeout_s) {
     r.err = "cannot run " + args[0] + ": " + std::strerror(rc);
     return r;
   }
-  const double until = now_s() + timeout_s;
+  const double until = monotonic_seconds() + timeout_s;
   int fds[2] = {out_pipe[0], err_pipe[0]};
   std::string* sinks[2] = {&r.out, &r.err};
   bool timed_out = false;
@@ -127,7 +113,7 @@ ToolResult run_tool(const std::vector<std::string>& args, double timeout_s) {
         p[n] = {fds[i], POLLIN, 0};
         which[n++] = i;
       }
-    const double left = until - now_s();
+    const double left = until - monotonic_seconds();
     if (left <= 0) {
       timed_out = true;
       break;
@@ -462,7 +448,7 @@ std::vector<std::string> SlurmExecutor::sbatch_args(const std::string& batch_dir
 }
 
 JobHandle SlurmExecutor::submit(const Job& job) {
-  if (!is_hex_hash(job.run_hash))
+  if (!is_lowercase_hex(job.run_hash))
     throw std::runtime_error("run hash '" + job.run_hash + "' is not lowercase hex");
   if (job.attempt < 1 || job.attempt > 999999999)
     throw std::runtime_error("attempt " + std::to_string(job.attempt) + " out of range");
@@ -476,12 +462,12 @@ JobHandle SlurmExecutor::submit(const Job& job) {
 
   // Tickets: microseconds since the epoch, strictly increasing, so they stay unique across
   // orchestrator restarts.
-  last_ticket_ = std::max(last_ticket_ + 1, epoch_us());
+  last_ticket_ = std::max(last_ticket_ + 1, unix_microseconds());
   Task t;
   t.job = job;
   t.handle = JobHandle{last_ticket_};
   t.out_dir = out_dir;
-  t.submitted = now_s();
+  t.submitted = monotonic_seconds();
   tasks_[t.handle.id] = std::move(t);
   return JobHandle{last_ticket_};
 }
@@ -568,7 +554,7 @@ FinishedJob SlurmExecutor::finish(const Task& t, const TaskEnd& e) const {
   if (status && status->value("ended_s", 0.0) > 0)
     f.wall_s = status->value("ended_s", 0.0) - status->value("started_s", 0.0);
   else
-    f.wall_s = now_s() - t.submitted;
+    f.wall_s = monotonic_seconds() - t.submitted;
   if (!f.error.empty() && !t.array_job.empty()) f.error += " (Slurm job " + slurm_id(t) + ")";
   // The worker's own last words, as the local executor reports them.
   if (f.end == FinishedJob::End::exited && f.exit_code != 0) {
@@ -608,7 +594,7 @@ void SlurmExecutor::refresh(std::vector<FinishedJob>& finished) {
         parse_slurm_state(line.substr(b + 1));
   }
 
-  const double now = now_s();
+  const double now = monotonic_seconds();
   for (auto it = tasks_.begin(); it != tasks_.end();) {
     Task& t = it->second;
     if (t.array_job.empty()) {
@@ -718,16 +704,16 @@ std::vector<FinishedJob> SlurmExecutor::poll(double wait_s) {
       ++it;
     }
   }
-  const double until = now_s() + std::max(0.0, wait_s);
+  const double until = monotonic_seconds() + std::max(0.0, wait_s);
   for (;;) {
-    if (now_s() - last_refresh_ >= options_.poll_interval_s) {
-      last_refresh_ = now_s();
+    if (monotonic_seconds() - last_refresh_ >= options_.poll_interval_s) {
+      last_refresh_ = monotonic_seconds();
       refresh(finished);
     }
     if (!finished.empty() || tasks_.empty()) break;
-    const double left = until - now_s();
+    const double left = until - monotonic_seconds();
     if (left <= 0) break;
-    const double next = last_refresh_ + options_.poll_interval_s - now_s();
+    const double next = last_refresh_ + options_.poll_interval_s - monotonic_seconds();
     std::this_thread::sleep_for(
         std::chrono::duration<double>(std::min(left, std::max(next, 0.01))));
   }
@@ -761,7 +747,7 @@ std::optional<JobProgress> SlurmExecutor::progress(const JobHandle& handle) cons
 }
 
 bool SlurmExecutor::adopt(const Job& job, const JobHandle& handle) {
-  if (!is_hex_hash(job.run_hash) || job.attempt < 1) return false;
+  if (!is_lowercase_hex(job.run_hash) || job.attempt < 1) return false;
   const std::string out_dir =
       options_.shared_dir + "/" + job.run_hash + "/attempt-" + std::to_string(job.attempt);
   const auto record = read_json_object_file(out_dir + "/slurm.json");
@@ -778,7 +764,7 @@ bool SlurmExecutor::adopt(const Job& job, const JobHandle& handle) {
   t.out_dir = out_dir;
   t.array_job = array_job;
   t.index = (*record)["array_task_id"].get<std::size_t>();
-  t.submitted = now_s();
+  t.submitted = monotonic_seconds();
   // Still known to Slurm, or finished with a status file: ours to report. Otherwise it is gone
   // (finished long ago without a trace, or never ran) and the run must be queued again.
   if (!read_json_object_file(out_dir + "/status.json")) {

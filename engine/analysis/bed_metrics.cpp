@@ -9,11 +9,6 @@
 
 namespace ss::analysis {
 
-nlohmann::json json_number_or_null(double v) {
-  if (!std::isfinite(v)) return nullptr;
-  return v;
-}
-
 namespace {
 
 constexpr double kPi = std::numbers::pi;

@@ -5,6 +5,8 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
+#include "engine/util/json_number.hpp"
+
 namespace ss::analysis {
 
 // Structure-of-arrays view of particle state, borrowed from the engine (SI units).
@@ -21,9 +23,6 @@ struct ParticleView {
   const double* wy = nullptr;
   const double* wz = nullptr;
 };
-
-// JSON cannot hold NaN; undefined metrics (empty sets) are written as null.
-nlohmann::json json_number_or_null(double v);
 
 // The analysis region: x in [x0, x1], y in [margin, width - margin], boxes of side `box`.
 // If the lengths are not multiples of `box`, the remainder strip at the far side is dropped.

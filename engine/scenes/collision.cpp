@@ -68,7 +68,7 @@ struct CollisionScene : Scene {
       }
     };
     ProgressReporter prog(opts, p.size());
-    const double t0 = wall_clock();
+    const double t0 = monotonic_seconds();
     double delta = 0, fn = 0, vrn = 0, prev_delta = 0;
     overlap_and_force(prev_delta, fn, vrn);
     double t_start = -1, t_stop = -1, max_delta = 0, max_tensile = 0;
@@ -113,7 +113,7 @@ struct CollisionScene : Scene {
     res.metrics["hertz_max_overlap_m"] =
         std::pow(15.0 * m_eff * vn * vn / (16.0 * E_eff * std::sqrt(r_eff)), 0.4);
     if (record_series) res.series["contact"] = {{"t_s", st}, {"overlap_m", sd}, {"normal_force_N", sf}};
-    finish_result(res, sys, wall_clock() - t0, steps);
+    finish_result(res, sys, monotonic_seconds() - t0, steps);
     return res;
   }
 };

@@ -24,17 +24,17 @@ struct FunctionScene : Scene {
   double delay_s = 0;  // wall time a run takes (sleeping), so workers can be caught mid-run
 
   Result run(const RunOptions& opts) override {
-    const double t0 = wall_clock();
+    const double t0 = monotonic_seconds();
     // The sleep stops at SIGTERM (opts.cancel) like a DEM run stops at a step boundary.
-    while (wall_clock() - t0 < delay_s) {
+    while (monotonic_seconds() - t0 < delay_s) {
       if (opts.cancel && opts.cancel->load()) {
         Result res;
         res.status = RunStatus::Cancelled;
         res.reason = "cancelled during delay_s";
-        res.timings["wall_time_s"] = wall_clock() - t0;
+        res.timings["wall_time_s"] = monotonic_seconds() - t0;
         return res;
       }
-      const double left = delay_s - (wall_clock() - t0);
+      const double left = delay_s - (monotonic_seconds() - t0);
       std::this_thread::sleep_for(std::chrono::duration<double>(std::min(0.01, std::max(0.0, left))));
     }
     double y = 0;
@@ -53,7 +53,7 @@ struct FunctionScene : Scene {
     }
     Result res;
     res.metrics["y"] = y;
-    res.timings["wall_time_s"] = wall_clock() - t0;
+    res.timings["wall_time_s"] = monotonic_seconds() - t0;
     res.timings["steps"] = 0;
     res.timings["particles"] = 0;
     res.timings["particle_steps_per_s"] = 0;

@@ -58,7 +58,7 @@ struct PackingScene : Scene {
     sys.initialize();
     const int64_t total = steps ? *steps : static_cast<int64_t>(std::ceil(settle_time / sys.dt()));
     ProgressReporter prog(opts, sys.particles().size());
-    const double t0 = wall_clock();
+    const double t0 = monotonic_seconds();
     int64_t done = 0;
     const double n = static_cast<double>(sys.particles().size());
     while (done < total && sys.status() == RunStatus::Ok) {
@@ -71,7 +71,7 @@ struct PackingScene : Scene {
       }
       if (!steps && ke_threshold > 0 && sys.kinetic_energy() / n < ke_threshold) break;
     }
-    const double wall = wall_clock() - t0;
+    const double wall = monotonic_seconds() - t0;
     Result res;
     measure(sys, res);
     finish_result(res, sys, wall, done);

@@ -29,7 +29,7 @@ struct PullOffScene : Scene {
     auto& p = sys.particles();
     const double t_end = max_time > 0 ? max_time : 2.0 * (delta_eq + 1e-12) / v_pull + 100 * sys.dt();
     ProgressReporter prog(opts, 2);
-    const double t0 = wall_clock();
+    const double t0 = monotonic_seconds();
     double max_tensile = 0, delta_at_max = 0;
     int64_t steps = 0;
     std::vector<double> sd, sf;
@@ -55,7 +55,7 @@ struct PullOffScene : Scene {
     res.metrics["equilibrium_overlap_m"] = delta_eq;
     res.metrics["surface_energy_simulated_J_m2"] = c.contact[0].surface_energy;
     res.series["pull"] = {{"overlap_m", sd}, {"normal_force_N", sf}};
-    finish_result(res, sys, wall_clock() - t0, steps);
+    finish_result(res, sys, monotonic_seconds() - t0, steps);
     return res;
   }
 };

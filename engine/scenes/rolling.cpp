@@ -56,7 +56,7 @@ struct RollingScene : Scene {
     const double t_end = max_time > 0 ? max_time : 1.5 * (t_slide + t_roll) + 1000 * dt;
 
     ProgressReporter prog(opts, 1);
-    const double t0 = wall_clock();
+    const double t0 = monotonic_seconds();
     double prev_slip = slip0, prev_v = v0, t_roll_start = slip0 == 0 ? 0.0 : -1, v_roll_start = slip0 == 0 ? v0 : 0;
     double t_stop = -1, x_stop = 0;
     std::vector<double> ts, vs, ws;  // sampled for the series and the deceleration fit
@@ -122,7 +122,7 @@ struct RollingScene : Scene {
     res.metrics["final_velocity_m_s"] = p.vx[0];
     res.metrics["final_omega_rad_s"] = p.wy[0];
     res.series["motion"] = {{"t_s", ts}, {"vx_m_s", vs}, {"wy_rad_s", ws}};
-    finish_result(res, sys, wall_clock() - t0, steps);
+    finish_result(res, sys, monotonic_seconds() - t0, steps);
     return res;
   }
 };

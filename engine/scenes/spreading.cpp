@@ -188,7 +188,7 @@ json SpreadingScene::analyze_state(const std::vector<double>& x, const std::vect
 }
 
 Result SpreadingScene::run(const RunOptions& opts) {
-  const double wall0 = wall_clock();
+  const double wall0 = monotonic_seconds();
   const SpreadingParams& P = p_;
   const double H = P.spreading_height, W = P.width;
 
@@ -252,7 +252,7 @@ Result SpreadingScene::run(const RunOptions& opts) {
   sys.set_dt(resolve_dt(c_, sys));
   sys.initialize();
   const double dt = sys.dt();
-  const double t_generation = wall_clock() - wall0;
+  const double t_generation = monotonic_seconds() - wall0;
 
   Result res;
   ProgressReporter prog(opts, generated);
@@ -317,7 +317,7 @@ Result SpreadingScene::run(const RunOptions& opts) {
 
   // Release (free fall of the highest particle onto the feeding plate) and rest, both counted
   // in rest_time_ms; the kinetic-energy threshold can end the rest once the release is over.
-  const double t_rest0 = wall_clock();
+  const double t_rest0 = monotonic_seconds();
   double rest_ke = 0;
   bool rest_ended_early = false;
   while (sys.steps() < rest_steps) {
@@ -335,12 +335,12 @@ Result SpreadingScene::run(const RunOptions& opts) {
   const double t_rest_end = sys.time();
   if (!sys.particles().x.empty())
     rest_ke = sys.kinetic_energy() / static_cast<double>(sys.particles().size());
-  const double t_rest = wall_clock() - t_rest0;
+  const double t_rest = monotonic_seconds() - t_rest0;
 
   // Spreading: the blade's front starts just behind the rearmost particle (powder may have
   // slumped backwards during the rest) and travels until its rear face has passed the end of
   // the building plate.
-  const double t_spread0 = wall_clock();
+  const double t_spread0 = monotonic_seconds();
   double x_min = -P.supply_length;
   for (size_t i = 0; i < sys.particles().size(); ++i)
     x_min = std::min(x_min, sys.particles().x[i] - sys.particles().r[i]);
@@ -469,16 +469,16 @@ Result SpreadingScene::run(const RunOptions& opts) {
     b.velocity = {0, 0, 0};
     b.active = false;
   }
-  const double t_spread = wall_clock() - t_spread0;
+  const double t_spread = monotonic_seconds() - t_spread0;
 
-  const double t_settle0 = wall_clock();
+  const double t_settle0 = monotonic_seconds();
   const int64_t settle_end = sys.steps() + settle_steps;
   while (sys.status() == RunStatus::Ok && sys.steps() < settle_end)
     if (!advance(chunk_to_boundary(settle_end - sys.steps()), "settle")) break;
-  const double t_settle = wall_clock() - t_settle0;
+  const double t_settle = monotonic_seconds() - t_settle0;
 
   // Analysis.
-  const double t_an0 = wall_clock();
+  const double t_an0 = monotonic_seconds();
   prog.update("analysis", sys.time(), static_cast<double>(done) / static_cast<double>(planned),
               done);
   if (sys.status() == RunStatus::Ok) remove_escaped();
@@ -565,7 +565,7 @@ Result SpreadingScene::run(const RunOptions& opts) {
     res.series["blade_force"] = {
         {"t_s", s_t}, {"blade_x_mm", s_x}, {"Fx_N", s_fx}, {"Fz_N", s_fz}, {"F_max_N", s_fmax}};
   }
-  const double t_analysis = wall_clock() - t_an0;
+  const double t_analysis = monotonic_seconds() - t_an0;
   if (!opts.out_dir.empty()) save_packing_state(opts.out_dir + "/final_state.data", sys);
   if (!P.vtk_times.empty()) {
     json snaps = json::array();
@@ -578,7 +578,7 @@ Result SpreadingScene::run(const RunOptions& opts) {
                                : "the run ended before the later snapshot times";
   }
 
-  const double wall = wall_clock() - wall0;
+  const double wall = monotonic_seconds() - wall0;
   finish_result(res, sys, wall, done);
   // Particle count at generation (removals happen along the way) and the exact work done.
   res.timings["particles"] = generated;

@@ -35,9 +35,9 @@ std::string error_of(const json& s) {
 TEST(FunctionDelay, TakesTheWallTimeAskedAndKeepsTheValue) {
   json s = ishigami_at(1.0, 2.0, 3.0);
   s["delay_s"] = 0.2;
-  const double t0 = wall_clock();
+  const double t0 = monotonic_seconds();
   const Result r = parse_scene(s)->run(RunOptions{});
-  const double took = wall_clock() - t0;
+  const double took = monotonic_seconds() - t0;
   EXPECT_GE(took, 0.2);
   EXPECT_LT(took, 2.0);
   ASSERT_EQ(r.status, RunStatus::Ok);
@@ -57,10 +57,10 @@ TEST(FunctionDelay, StopsAtCancel) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     cancel.store(true);
   });
-  const double t0 = wall_clock();
+  const double t0 = monotonic_seconds();
   const Result r = parse_scene(s)->run(o);
   stopper.join();
-  EXPECT_LT(wall_clock() - t0, 5.0);
+  EXPECT_LT(monotonic_seconds() - t0, 5.0);
   EXPECT_EQ(r.status, RunStatus::Cancelled);
   EXPECT_FALSE(r.metrics.contains("y"));
 }

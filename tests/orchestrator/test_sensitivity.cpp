@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "engine/util/statistics.hpp"
 #include "orchestrator/analyze_factorial.hpp"
 #include "orchestrator/analyze_morris.hpp"
 #include "orchestrator/analyze_regression.hpp"
@@ -176,7 +177,7 @@ TEST(AnalyzeMorris, ConfidenceIntervalDependsOnSeedOnly) {
   const auto c = sa::analyze_morris(p, d, y, 2);
   EXPECT_EQ(a.mu_star_conf, b.mu_star_conf);
   EXPECT_NE(a.mu_star_conf, c.mu_star_conf);
-  EXPECT_NEAR(sa::two_sided_z(0.95), 1.959963984540054, 1e-12);
+  EXPECT_NEAR(two_sided_z(0.95), 1.959963984540054, 1e-12);
 }
 
 TEST(AnalyzeOat, FlagsEffectBelowNoise) {
