@@ -95,7 +95,7 @@ namespace ss {
 
 void perturb_velocities(System& sys, uint64_t seed, int64_t replicate, double amplitude) {
   if (replicate <= 0) return;
-  Rng rng(seed ^ (0xD1B54A32D192ED03ULL * static_cast<uint64_t>(replicate)));
+  Rng rng = Rng::for_scene(seed ^ (0xD1B54A32D192ED03ULL * static_cast<uint64_t>(replicate)));
   auto& p = sys.particles();
   for (size_t i = 0; i < p.size(); ++i) {
     p.vx[i] += amplitude * rng.uniform(-1, 1);

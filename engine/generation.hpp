@@ -3,7 +3,7 @@
 #include <array>
 #include <vector>
 
-#include "engine/rng.hpp"
+#include "engine/util/rng.hpp"
 #include "engine/vec3.hpp"
 
 namespace ss {

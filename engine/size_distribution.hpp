@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/rng.hpp"
+#include "engine/util/rng.hpp"
 
 namespace ss {
 

@@ -38,7 +38,7 @@ MorrisResult analyze_morris(const doe::Problem& problem, const doe::MorrisDesign
 
   MorrisResult res;
   res.names = problem.names();
-  doe::Rng rng(seed);
+  Rng rng = Rng::for_design(seed);
   std::vector<double> boot(n_boot);
   for (std::size_t i = 0; i < d; ++i) {
     std::vector<double> abs_ee(r);

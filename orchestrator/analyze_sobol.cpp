@@ -78,7 +78,7 @@ SobolResult analyze_sobol(const doe::Problem& problem, const doe::SaltelliLayout
 
   std::vector<std::vector<double>> boot_s1(layout.d, std::vector<double>(n_boot));
   auto boot_st = boot_s1;
-  doe::Rng rng(seed);
+  Rng rng = Rng::for_design(seed);
   std::vector<std::size_t> idx(layout.n);
   for (std::size_t b = 0; b < n_boot; ++b) {
     for (auto& j : idx) j = static_cast<std::size_t>(rng.below(layout.n));

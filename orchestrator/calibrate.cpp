@@ -313,7 +313,7 @@ class Fit {
     std::size_t stale = 0, rounds = 0;
     double best = best_index() == std::string::npos ? kNaN : result_.history[best_index()].misfit;
     result_.stop_reason = "max_evaluations reached";
-    doe::Rng rng(doe::mix64(m.seed) + 5);
+    Rng rng = Rng::for_design(mix64(m.seed) + 5);
     while (result_.history.size() < m.max_evaluations) {
       // One model per target output, on the points where every run succeeded.
       std::vector<std::size_t> rows;

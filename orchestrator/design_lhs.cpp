@@ -10,7 +10,7 @@ Points lhs(const Problem& problem, std::size_t n, std::uint64_t seed) {
   problem.validate_bounds();
   if (n < 1) throw std::invalid_argument("lhs: n must be >= 1, got 0");
   const std::size_t d = problem.dim();
-  Rng rng(seed);
+  Rng rng = Rng::for_design(seed);
   Points pts(n, std::vector<double>(d));
   std::vector<std::size_t> perm(n);
   for (std::size_t j = 0; j < d; ++j) {

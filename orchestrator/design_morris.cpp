@@ -17,7 +17,7 @@ MorrisDesign morris(const Problem& problem, std::size_t r, std::size_t p, std::u
   out.trajectories = r;
   out.levels = p;
   out.delta = static_cast<double>(p) / (2.0 * static_cast<double>(p - 1));
-  Rng rng(seed);
+  Rng rng = Rng::for_design(seed);
   const auto to_unit = [p](std::size_t level) {
     return static_cast<double>(level) / static_cast<double>(p - 1);
   };

@@ -1,7 +1,7 @@
 #pragma once
-// Problem spec shared by every sampler and analyser (SALib's `problem` dict), plus the small
-// deterministic random generator they all use, so a seed gives the same design on every
-// platform (std:: distributions are implementation-defined).
+// Problem spec shared by every sampler and analyser (SALib's `problem` dict). Samplers and
+// analysers draw from ss::Rng::for_design (engine/util/rng.hpp), so a seed gives the same design
+// on every platform.
 
 #include <cmath>
 #include <cstddef>
@@ -12,6 +12,8 @@
 #include <string>
 #include <utility>
 #include <vector>
+
+#include "engine/util/rng.hpp"
 
 namespace ss::doe {
 
@@ -87,62 +89,6 @@ struct Problem {
       x[i] = factors[i].lo + u[i] * (factors[i].hi - factors[i].lo);
     return x;
   }
-};
-
-// splitmix64 finaliser: a strong 64-bit mixer, used for seeding and as a hash.
-inline std::uint64_t mix64(std::uint64_t z) {
-  z += 0x9e3779b97f4a7c15ULL;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
-
-// xoshiro256** (Blackman & Vigna), state filled from the seed by splitmix64.
-class Rng {
- public:
-  explicit Rng(std::uint64_t seed) {
-    for (auto& w : s_) {
-      seed += 0x9e3779b97f4a7c15ULL;
-      w = mix64(seed);
-    }
-  }
-
-  std::uint64_t next() {
-    const std::uint64_t result = rotl(s_[1] * 5, 7) * 9;
-    const std::uint64_t t = s_[1] << 17;
-    s_[2] ^= s_[0];
-    s_[3] ^= s_[1];
-    s_[1] ^= s_[2];
-    s_[0] ^= s_[3];
-    s_[2] ^= t;
-    s_[3] = rotl(s_[3], 45);
-    return result;
-  }
-
-  // Uniform on [0, 1) with 53 random bits.
-  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
-
-  // Uniform integer in [0, n), unbiased by rejection; n must be > 0.
-  std::uint64_t below(std::uint64_t n) {
-    const std::uint64_t limit = (0 - n) % n;  // 2^64 mod n: values under it are rejected
-    for (;;) {
-      const std::uint64_t x = next();
-      if (x >= limit) return x % n;
-    }
-  }
-
-  // Fisher-Yates shuffle, so permutations do not depend on the standard library.
-  template <class T>
-  void shuffle(std::vector<T>& v) {
-    for (std::size_t i = v.size(); i > 1; --i) {
-      const std::size_t j = static_cast<std::size_t>(below(i));
-      std::swap(v[i - 1], v[j]);
-    }
-  }
-
- private:
-  static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-  std::uint64_t s_[4];
 };
 
 }  // namespace ss::doe

@@ -64,7 +64,7 @@ GaussianProcess::GaussianProcess(Eigen::MatrixXd x, const Eigen::VectorXd& y, Ke
   first.noise_var = 1e-6;
   starts.push_back(pack(first));
   if (warm && warm->length.size() == static_cast<Eigen::Index>(d)) starts.push_back(pack(*warm));
-  doe::Rng rng(doe::mix64(seed) + 17);
+  Rng rng = Rng::for_design(mix64(seed) + 17);
   for (int k = 0; k < 3; ++k) {
     std::vector<double> t(d + 2);
     for (std::size_t i = 0; i < d + 2; ++i) t[i] = lo[i] + (hi[i] - lo[i]) * rng.uniform();

@@ -7,7 +7,7 @@
 #include <numbers>
 #include <thread>
 
-#include "engine/rng.hpp"
+#include "engine/util/rng.hpp"
 #include "engine/scene.hpp"
 
 namespace ss {
@@ -48,7 +48,7 @@ struct FunctionScene : Scene {
     }
     // Optional numerical noise, reproducible from the seed (stands in for DEM replicate spread).
     if (noise_std > 0) {
-      Rng rng(seed * 0x9E3779B97F4A7C15ULL + static_cast<uint64_t>(replicate));
+      Rng rng = Rng::for_scene(seed * 0x9E3779B97F4A7C15ULL + static_cast<uint64_t>(replicate));
       y += noise_std * rng.normal();
     }
     Result res;

@@ -41,7 +41,7 @@ struct PackingScene : Scene {
     if (!initial_state.empty()) {
       load_packing_state(initial_state, sys, c.material.rho);
     } else {
-      Rng rng(c.seed);
+      Rng rng = Rng::for_scene(c.seed);
       std::vector<double> radii(static_cast<size_t>(particles));
       for (auto& r : radii) r = 0.5 * rng.uniform(d_min, d_max);
       std::sort(radii.begin(), radii.end(), std::greater<>());

@@ -161,7 +161,7 @@ double SpreadingScene::estimated_particle_steps() const {
 json SpreadingScene::analyze_state(const std::vector<double>& x, const std::vector<double>& y,
                                    const std::vector<double>& z, const std::vector<double>& r) const {
   const SpreadingParams& P = p_;
-  Rng rng(c_.seed);  // the same draw as run()'s generation
+  Rng rng = Rng::for_scene(c_.seed);  // the same draw as run()'s generation
   std::vector<double> radii = powder_.sample(rng, static_cast<size_t>(P.particles));
   for (double& v : radii) v *= 0.5e-6;
   std::sort(radii.begin(), radii.end(), std::greater<>());  // run()'s order: the same sums
@@ -194,7 +194,7 @@ Result SpreadingScene::run(const RunOptions& opts) {
 
   // Generation: largest first in the supply box, raised above the feeding plate; the box grows
   // upward when random sequential addition cannot reach the porosity.
-  Rng rng(c_.seed);
+  Rng rng = Rng::for_scene(c_.seed);
   std::vector<double> radii = powder_.sample(rng, static_cast<size_t>(P.particles));
   for (double& r : radii) r *= 0.5e-6;
   std::sort(radii.begin(), radii.end(), std::greater<>());

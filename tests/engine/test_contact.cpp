@@ -5,7 +5,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "engine/rng.hpp"
+#include "engine/util/rng.hpp"
 #include "engine/system.hpp"
 
 using namespace ss;
@@ -144,7 +144,7 @@ TEST(Energy, FrictionlessElasticSystemConservesEnergy) {
   SystemConfig cfg = base_config(0, 0, 0, 1.0);
   cfg.gravity = 9.81;
   System sys(cfg);
-  Rng rng(7);
+  Rng rng = Rng::for_scene(7);
   const double L = 150e-6;
   int placed = 0;
   for (int ix = 0; ix < 7 && placed < 300; ++ix)

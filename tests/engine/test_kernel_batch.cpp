@@ -11,7 +11,7 @@
 #include "engine/contact_batch.hpp"
 #include "engine/contact_law.hpp"
 #include "engine/generation.hpp"
-#include "engine/rng.hpp"
+#include "engine/util/rng.hpp"
 #include "engine/system.hpp"
 
 using namespace ss;
@@ -26,7 +26,7 @@ PairBatch random_batch(size_t n, uint64_t seed) {
   PairBatch b;
   b.resize(n);
   b.n = n;
-  Rng rng(seed);
+  Rng rng = Rng::for_scene(seed);
   for (size_t q = 0; q < n; ++q) {
     b.ri[q] = rng.uniform(5e-6, 15e-6);
     b.rj[q] = rng.uniform(5e-6, 15e-6);
@@ -129,7 +129,7 @@ std::unique_ptr<System> cloud(int threads, double candidate_margin, size_t n, in
   const double L = n > 1000 ? 300e-6 : 150e-6;
   cfg.domain.hi = {L, L, 0};
   auto sys = std::make_unique<System>(cfg);
-  Rng rng(11);
+  Rng rng = Rng::for_scene(11);
   std::vector<double> radii(n);
   for (auto& r : radii) r = rng.uniform(5e-6, 10e-6);
   PlacementRegion reg;

@@ -9,7 +9,7 @@
 
 #include "engine/input_error.hpp"
 #include "engine/lammps_data.hpp"
-#include "engine/rng.hpp"
+#include "engine/util/rng.hpp"
 
 namespace ss {
 namespace {
@@ -33,7 +33,7 @@ LammpsSphereData awkward_data(size_t n) {
   d.n_atom_types = 3;
   d.box = {-1.0 / 3, 2e-3 + 1e-19, 0.1, 0.7, -5e-4, 1.0 / 7};
   d.resize(n);
-  Rng rng(42);
+  Rng rng = Rng::for_scene(42);
   for (size_t i = 0; i < n; ++i) {
     d.id[i] = static_cast<int64_t>(1000 + 7 * i);
     d.type[i] = static_cast<int>(1 + i % 3);
@@ -342,7 +342,7 @@ TEST(LammpsData, EnormousAtomCountWithFewLinesIsRefused) {
 
 TEST(LammpsData, RandomAndMutatedInputOnlyEverThrowsInputError) {
   const std::string valid = format_lammps_data(awkward_data(4));
-  Rng rng(7);
+  Rng rng = Rng::for_scene(7);
   const char alphabet[] = "0123456789 .-+eE#\nAtomsVelcixyz\t\r";
   for (int trial = 0; trial < 3000; ++trial) {
     std::string s = valid;

@@ -8,7 +8,7 @@
 #include <numbers>
 
 #include "engine/input_error.hpp"
-#include "engine/rng.hpp"
+#include "engine/util/rng.hpp"
 #include "engine/size_distribution.hpp"
 
 namespace ss {
@@ -22,14 +22,14 @@ const double kSigma_10_18_32 = (std::log(32.0) - std::log(10.0)) / (2 * 1.281551
 TEST(Rng, MatchesReferenceXoshiro256StarStar) {
   // Reference: splitmix64(0) state {e220a8397b1dcdaf, 6e789e6aa1b965f4, 06c45d188009454f,
   // f88bb8a8724c81ec} stepped by the published xoshiro256** algorithm (computed in Python).
-  Rng r(0);
+  Rng r = Rng::for_scene(0);
   EXPECT_EQ(r.next(), 11091344671253066420ULL);
   EXPECT_EQ(r.next(), 13793997310169335082ULL);
   EXPECT_EQ(r.next(), 1900383378846508768ULL);
 }
 
 TEST(Rng, UniformAndNormalHaveTheRightMoments) {
-  Rng r(123);
+  Rng r = Rng::for_scene(123);
   const int n = 400000;
   double su = 0, sn = 0, sn2 = 0, lo = 1, hi = 0;
   for (int i = 0; i < n; ++i) {
@@ -110,7 +110,7 @@ TEST(SizeDistribution, NumberSampleWeightedByVolumeRecoversInputQuantiles) {
   const auto dist = SizeDistribution::from_volume_quantiles(10 * um, 18 * um, 32 * um);
   // d^3 weights make the volume D90 of a number sample noisy: its standard error is about
   // 1.4 % at 1e5 particles, 0.43 % at 1e6, so 2 % is a 4.6-sigma bound only with 1e6.
-  Rng rng(2024);
+  Rng rng = Rng::for_scene(2024);
   const std::vector<double> d = dist.sample(rng, 1000000);
   EXPECT_NEAR(volume_quantile_of_sample(d, 0.1) / (10 * um), 1.0, 0.02);
   EXPECT_NEAR(volume_quantile_of_sample(d, 0.5) / (18 * um), 1.0, 0.02);
@@ -138,7 +138,7 @@ TEST(SizeDistribution, TruncatedSamplesStayInsideTheBoundsAndMatchTheReport) {
   const double d_min = 5 * um, d_max = 40 * um;
   const auto dist =
       SizeDistribution::from_volume_quantiles(10 * um, 18 * um, 32 * um, d_min, d_max);
-  Rng rng(5);
+  Rng rng = Rng::for_scene(5);
   const std::vector<double> d = dist.sample(rng, 100000);
   const auto [lo, hi] = std::minmax_element(d.begin(), d.end());
   EXPECT_GE(*lo, d_min);
@@ -169,7 +169,7 @@ TEST(SizeDistribution, TruncationFarInTheUpperTailSamplesExactly) {
   // where a CDF near 1 would lose all precision.
   const auto dist =
       SizeDistribution::from_volume_quantiles(10 * um, 18 * um, 32 * um, 40 * um, 45 * um);
-  Rng rng(11);
+  Rng rng = Rng::for_scene(11);
   const std::vector<double> d = dist.sample(rng, 20000);
   size_t below_median = 0;
   const double median = dist.number_quantile(0.5);
@@ -185,7 +185,7 @@ TEST(SizeDistribution, TruncationFarInTheUpperTailSamplesExactly) {
 
 TEST(SizeDistribution, SameSeedSameSampleOtherSeedOtherSample) {
   const auto dist = SizeDistribution::from_volume_quantiles(10 * um, 18 * um, 32 * um, 0, 60 * um);
-  Rng a(99), b(99), c(100);
+  Rng a = Rng::for_scene(99), b = Rng::for_scene(99), c = Rng::for_scene(100);
   const auto sa = dist.sample(a, 1000), sb = dist.sample(b, 1000), sc = dist.sample(c, 1000);
   EXPECT_EQ(sa, sb);
   EXPECT_NE(sa, sc);
@@ -212,7 +212,7 @@ TEST(SizeDistribution, TableConvertsVolumeToNumberFractions) {
   EXPECT_EQ(dist.number_quantile(0.5), 10 * um);  // 75 % of particles are the fines
   EXPECT_EQ(dist.max_diameter(), 40 * um);        // the empty 80 um class is never drawn
 
-  Rng rng(3);
+  Rng rng = Rng::for_scene(3);
   const size_t n = 200000;
   std::map<double, size_t> counts;
   for (size_t i = 0; i < n; ++i) ++counts[dist.sample(rng)];

@@ -202,7 +202,7 @@ std::unique_ptr<System> bed(int threads, bool general, double gamma, double mu_r
   cfg.domain.periodic = {true, true, false};
   cfg.domain.hi = {150e-6, 150e-6, 0};
   auto sys = std::make_unique<System>(cfg);
-  Rng rng(42);
+  Rng rng = Rng::for_scene(42);
   std::vector<double> radii(300);
   for (auto& r : radii) r = rng.uniform(5e-6, 12e-6);
   PlacementRegion reg;
