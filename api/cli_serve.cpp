@@ -1,14 +1,10 @@
 #include "api/cli_serve.hpp"
 
-#include <fcntl.h>
 #include <signal.h>
-#include <sys/file.h>
 #include <unistd.h>
 
 #include <atomic>
-#include <cerrno>
 #include <chrono>
-#include <climits>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -22,6 +18,7 @@
 #include "api/server.hpp"
 #include "db/store.hpp"
 #include "engine/cli.hpp"
+#include "orchestrator/cli_util.hpp"
 #include "orchestrator/executor_factory.hpp"
 
 #ifndef SS_WEB_STATIC_DIR
@@ -59,48 +56,6 @@ std::string usage() { return std::string(kUsage) + campaign::executor_usage(); }
 
 std::atomic<bool> g_stop{false};
 extern "C" void on_serve_signal(int) { g_stop.store(true); }
-
-std::optional<long long> parse_int(const std::string& s, long long lo, long long hi) {
-  char* end = nullptr;
-  errno = 0;
-  const long long v = std::strtoll(s.c_str(), &end, 10);
-  if (s.empty() || !end || *end || errno != 0 || v < lo || v > hi) return std::nullopt;
-  return v;
-}
-
-// The same lock `campaign run` takes: one orchestrator per database, so resuming a dead one's
-// running runs never steals those of a live one.
-class DatabaseLock {
- public:
-  explicit DatabaseLock(const std::string& db_path) {
-    const std::string path = db_path + ".lock";
-    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd_ < 0) throw std::runtime_error("cannot open " + path + ": " + std::strerror(errno));
-    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-      ::close(fd_);
-      throw std::runtime_error(
-          "another spreadsense orchestrator (serve or campaign run) is "
-          "using " +
-          db_path + " (lock " + path + ")");
-    }
-  }
-  ~DatabaseLock() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  DatabaseLock(const DatabaseLock&) = delete;
-  DatabaseLock& operator=(const DatabaseLock&) = delete;
-
- private:
-  int fd_ = -1;
-};
-
-std::string self_binary() {
-  char buf[PATH_MAX];
-  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
-  if (n <= 0)
-    throw std::runtime_error("cannot read /proc/self/exe: " + std::string(std::strerror(errno)));
-  return std::string(buf, static_cast<std::size_t>(n));
-}
 
 // Small campaigns that exercise every view of the dashboard: OAT with replicate noise, Sobol,
 // Morris on analytic functions (instant), and a DEM spreading OAT whose factors sit on two
@@ -191,7 +146,7 @@ int cmd_serve(const std::vector<std::string>& args) {
     } else if (s == "--db" && has_value) {
       o.db = args[++i];
     } else if (s == "--port" && has_value) {
-      const auto n = parse_int(args[++i], 0, 65535);
+      const auto n = cli::parse_int(args[++i], 0, 65535);
       if (!n) return bad("--port must be an integer in [0, 65535], got \"" + args[i] + "\"");
       o.port = static_cast<int>(*n);
     } else if (s == "--bind" && has_value) {
@@ -208,7 +163,7 @@ int cmd_serve(const std::vector<std::string>& args) {
   }
   if (o.db.empty()) return bad("--db must not be empty");
   try {
-    campaign::finish_executor_settings(o.executor, o.db, self_binary());
+    campaign::finish_executor_settings(o.executor, o.db, cli::self_binary());
   } catch (const InputError& e) {
     return bad(e.what());
   }
@@ -229,11 +184,11 @@ int cmd_serve(const std::vector<std::string>& args) {
 
   try {
     db::Store store(o.db);
-    DatabaseLock lock(o.db);
+    cli::DatabaseLock lock(o.db, "serve or campaign run");
     api::StoreTurn turn;  // campaigns and calibrations take turns on the store
-    api::CampaignRunner runner({o.db, self_binary(), o.executor, 2.0, &turn});
+    api::CampaignRunner runner({o.db, cli::self_binary(), o.executor, 2.0, &turn});
     // Calibrations run beside the campaigns (api/calibration_runner.hpp), on local workers.
-    api::CalibrationRunner calibrations({o.db, self_binary(), o.executor.workers, 2.0,
+    api::CalibrationRunner calibrations({o.db, cli::self_binary(), o.executor.workers, 2.0,
                                          [&runner] { return runner.started(); }, &turn});
     api::RunnerControl control{[&runner] { runner.wake(); },
                                [&runner] { return runner.active_campaign(); },

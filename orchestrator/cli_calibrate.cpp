@@ -109,7 +109,7 @@ int run_file(const std::string& file, const std::string& db_path, std::size_t wo
     return kExitInvalid;
   }
   db::Store store(db_path);
-  cli::DatabaseLock lock(db_path);
+  cli::DatabaseLock lock(db_path, "campaign run or calibrate", "; wait for it or cancel its campaign");
   calibration::Submitted sub;
   try {
     sub = calibration::submit_calibration(store, spec);

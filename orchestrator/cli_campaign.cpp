@@ -105,7 +105,7 @@ int run_campaign(const Args& a) {
     return kExitInvalid;
   }
   db::Store store(a.db);
-  cli::DatabaseLock lock(a.db);
+  cli::DatabaseLock lock(a.db, "campaign run or calibrate", "; wait for it or cancel its campaign");
   std::int64_t id = 0;
   if (const auto existing = find_campaign(store, plan.spec)) {
     id = *existing;

@@ -34,17 +34,16 @@ bool file_exists(const std::string& path) {
   return ::stat(path.c_str(), &st) == 0;
 }
 
-DatabaseLock::DatabaseLock(const std::string& db_path) {
+DatabaseLock::DatabaseLock(const std::string& db_path, const std::string& holders,
+                           const std::string& advice) {
   const std::string path = db_path + ".lock";
   fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd_ < 0) throw std::runtime_error("cannot open " + path + ": " + std::strerror(errno));
   if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
     ::close(fd_);
     fd_ = -1;
-    throw std::runtime_error(
-        "another spreadsense orchestrator (campaign run or calibrate) is "
-        "using " +
-        db_path + " (lock " + path + "); wait for it or cancel its campaign");
+    throw std::runtime_error("another spreadsense orchestrator (" + holders + ") is using " +
+                             db_path + " (lock " + path + ")" + advice);
   }
 }
 
