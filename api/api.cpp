@@ -633,8 +633,8 @@ Response Api::campaign_runs(std::int64_t id) {
     r["factors"] = json::parse(link.factors_json, nullptr, false);
     const auto it = metrics.find({link.point_index, link.replicate_kind, link.replicate_index});
     r["metrics"] = it == metrics.end() ? json::object() : it->second;
-    if (link.status == db::RunStatus::failed || link.status == db::RunStatus::unstable ||
-        link.status == db::RunStatus::cancelled) {
+    if (link.status == db::RunState::failed || link.status == db::RunState::unstable ||
+        link.status == db::RunState::cancelled) {
       const auto rec = store_.get_run(link.run_hash);
       r["reason"] = rec ? rec->run.reason : "";
     }

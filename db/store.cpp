@@ -15,13 +15,13 @@ namespace ss::db {
 
 namespace {
 
-constexpr std::array<std::pair<RunStatus, std::string_view>, 6> kRunStatusNames = {{
-    {RunStatus::queued, "queued"},
-    {RunStatus::running, "running"},
-    {RunStatus::done, "done"},
-    {RunStatus::failed, "failed"},
-    {RunStatus::cancelled, "cancelled"},
-    {RunStatus::unstable, "unstable"},
+constexpr std::array<std::pair<RunState, std::string_view>, 6> kRunStateNames = {{
+    {RunState::queued, "queued"},
+    {RunState::running, "running"},
+    {RunState::done, "done"},
+    {RunState::failed, "failed"},
+    {RunState::cancelled, "cancelled"},
+    {RunState::unstable, "unstable"},
 }};
 
 constexpr std::array<std::pair<CampaignStatus, std::string_view>, 5> kCampaignStatusNames = {{
@@ -56,7 +56,7 @@ Run read_run(const Statement& s) {
   r.hash = s.text_at(0);
   r.scene_json = s.text_at(1);
   r.seed = static_cast<std::uint64_t>(s.int64_at(2));
-  r.status = parse_run_status(s.text_at(3));
+  r.status = parse_run_state(s.text_at(3));
   r.attempts = static_cast<int>(s.int64_at(4));
   r.worker_pid = s.optional_int64_at(5);
   r.started_at = s.optional_double_at(6);
@@ -92,12 +92,12 @@ CampaignStatus require_campaign(Connection& conn, std::int64_t id) {
 }
 
 // The run's status, or DbError if the hash is unknown.
-RunStatus require_run_status(Connection& conn, std::string_view hash, int* attempts = nullptr) {
+RunState require_run_state(Connection& conn, std::string_view hash, int* attempts = nullptr) {
   auto s = conn.prepare("SELECT status, attempts FROM runs WHERE hash = ?");
   s.bind_all(hash);
   if (!s.step()) throw DbError("no run with hash '" + std::string(hash) + "'");
   if (attempts) *attempts = static_cast<int>(s.int64_at(1));
-  return parse_run_status(s.text_at(0));
+  return parse_run_state(s.text_at(0));
 }
 
 // Whether a campaign that is not cancelled still links the run: only then may it be queued.
@@ -119,11 +119,11 @@ bool same_json(const std::string& a, const std::string& b) {
 
 }  // namespace
 
-std::string_view to_string(RunStatus status) {
-  for (const auto& [value, name] : kRunStatusNames) {
+std::string_view to_string(RunState status) {
+  for (const auto& [value, name] : kRunStateNames) {
     if (value == status) return name;
   }
-  throw DbError("invalid RunStatus value " + std::to_string(static_cast<int>(status)));
+  throw DbError("invalid RunState value " + std::to_string(static_cast<int>(status)));
 }
 
 std::string_view to_string(CampaignStatus status) {
@@ -133,8 +133,8 @@ std::string_view to_string(CampaignStatus status) {
   throw DbError("invalid CampaignStatus value " + std::to_string(static_cast<int>(status)));
 }
 
-RunStatus parse_run_status(std::string_view text) {
-  for (const auto& [value, name] : kRunStatusNames) {
+RunState parse_run_state(std::string_view text) {
+  for (const auto& [value, name] : kRunStateNames) {
     if (name == text) return value;
   }
   throw DbError("unknown run status '" + std::string(text) +
@@ -242,14 +242,14 @@ void Store::insert_points(std::int64_t id, const std::vector<PointRun>& points) 
         find_run.step();
         const bool same = same_json(find_run.text_at(0), p.scene_json) &&
                           static_cast<std::uint64_t>(find_run.int64_at(1)) == p.seed;
-        const auto status = parse_run_status(find_run.text_at(2));
+        const auto status = parse_run_state(find_run.text_at(2));
         find_run.reset();
         if (!same) {
           throw DbError("run " + p.run_hash +
                         " is already stored with a different scene or seed (hash collision "
                         "or a hash not computed from the resolved scene)");
         }
-        if (status == RunStatus::cancelled) revive_run.bind_all(p.run_hash).run();
+        if (status == RunState::cancelled) revive_run.bind_all(p.run_hash).run();
         revive_run.reset();
       }
       insert_link
@@ -346,7 +346,7 @@ void Store::set_campaign_status(std::int64_t id, CampaignStatus status) {
   });
 }
 
-Progress Store::campaign_progress(std::int64_t campaign_id) {
+CampaignProgress Store::campaign_progress(std::int64_t campaign_id) {
   return guarded(mutex_, "campaign_progress", [&] {
     Transaction tx(conn_, Transaction::Kind::deferred);  // one snapshot for both reads
     require_campaign(conn_, campaign_id);
@@ -361,7 +361,7 @@ Progress Store::campaign_progress(std::int64_t campaign_id) {
         "FROM campaign_runs cr JOIN runs r ON r.hash = cr.run_hash WHERE cr.campaign_id = ?");
     s.bind_all(campaign_id);
     s.step();
-    Progress p;
+    CampaignProgress p;
     p.total = s.int64_at(0);
     p.queued = s.int64_at(1);
     p.running = s.int64_at(2);
@@ -391,7 +391,7 @@ std::vector<CampaignRun> Store::campaign_runs(std::int64_t campaign_id) {
       row.replicate_index = s.int64_at(2);
       row.factors_json = s.text_at(3);
       row.run_hash = s.text_at(4);
-      row.status = parse_run_status(s.text_at(5));
+      row.status = parse_run_state(s.text_at(5));
       row.attempts = static_cast<int>(s.int64_at(6));
       out.push_back(std::move(row));
     }
@@ -455,14 +455,14 @@ std::optional<Run> Store::claim_next_run(std::int64_t campaign_id, std::int64_t 
 
 void Store::record_result(std::string_view run_hash, const RunResult& result) {
   guarded(mutex_, "record_result", [&] {
-    if (result.status != RunStatus::done && result.status != RunStatus::failed &&
-        result.status != RunStatus::unstable) {
+    if (result.status != RunState::done && result.status != RunState::failed &&
+        result.status != RunState::unstable) {
       throw DbError("status of a result must be done, failed or unstable, not " +
                     std::string(to_string(result.status)));
     }
     Transaction tx(conn_);
-    const RunStatus current = require_run_status(conn_, run_hash);
-    if (current != RunStatus::running) {
+    const RunState current = require_run_state(conn_, run_hash);
+    if (current != RunState::running) {
       throw DbError("run " + std::string(run_hash) + " is " + std::string(to_string(current)) +
                     ", not running; only a claimed run can take a result");
     }
@@ -491,7 +491,7 @@ void Store::record_result(std::string_view run_hash, const RunResult& result) {
   });
 }
 
-RunStatus Store::fail_or_requeue(std::string_view run_hash, std::string_view reason,
+RunState Store::fail_or_requeue(std::string_view run_hash, std::string_view reason,
                                  int max_attempts) {
   return guarded(mutex_, "fail_or_requeue", [&] {
     if (max_attempts < 1) {
@@ -499,16 +499,16 @@ RunStatus Store::fail_or_requeue(std::string_view run_hash, std::string_view rea
     }
     Transaction tx(conn_);
     int attempts = 0;
-    const RunStatus current = require_run_status(conn_, run_hash, &attempts);
-    if (current != RunStatus::running) {
+    const RunState current = require_run_state(conn_, run_hash, &attempts);
+    if (current != RunState::running) {
       throw DbError("run " + std::string(run_hash) + " is " + std::string(to_string(current)) +
                     ", not running");
     }
-    RunStatus next = RunStatus::failed;
+    RunState next = RunState::failed;
     if (attempts < max_attempts) {
-      next = wanted_by_active_campaign(conn_, run_hash) ? RunStatus::queued : RunStatus::cancelled;
+      next = wanted_by_active_campaign(conn_, run_hash) ? RunState::queued : RunState::cancelled;
     }
-    if (next == RunStatus::queued) {
+    if (next == RunState::queued) {
       auto s = conn_.prepare(
           "UPDATE runs SET status = 'queued', reason = ?, worker_pid = NULL, started_at = NULL, "
           "ended_at = NULL, wall_time_s = NULL WHERE hash = ?");
@@ -548,7 +548,7 @@ bool Store::set_run_worker(std::string_view run_hash, std::int64_t worker_pid,
   return guarded(mutex_, "set_run_worker", [&] {
     Transaction tx(conn_);
     int attempts = 0;
-    require_run_status(conn_, run_hash, &attempts);
+    require_run_state(conn_, run_hash, &attempts);
     auto s = conn_.prepare("UPDATE runs SET worker_pid = ? WHERE hash = ? AND status = 'running'");
     s.bind_all(worker_pid, run_hash).run();
     const bool updated = conn_.changes() == 1;
@@ -567,7 +567,7 @@ bool Store::set_run_worker(std::string_view run_hash, std::int64_t worker_pid,
 bool Store::cancel_run(std::string_view run_hash, std::string_view reason) {
   return guarded(mutex_, "cancel_run", [&] {
     Transaction tx(conn_);
-    require_run_status(conn_, run_hash);
+    require_run_state(conn_, run_hash);
     auto s = conn_.prepare(
         "UPDATE runs SET status = 'cancelled', reason = ?, ended_at = ? "
         "WHERE hash = ? AND status IN ('queued', 'running')");
@@ -629,7 +629,7 @@ std::vector<MetricRow> Store::campaign_metrics(std::int64_t campaign_id) {
       row.replicate_index = s.int64_at(2);
       row.factors_json = s.text_at(3);
       row.run_hash = s.text_at(4);
-      row.run_status = parse_run_status(s.text_at(5));
+      row.run_status = parse_run_state(s.text_at(5));
       row.key = s.text_at(6);
       row.value = s.double_at(7);
       out.push_back(std::move(row));

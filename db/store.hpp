@@ -15,12 +15,12 @@
 
 namespace ss::db {
 
-enum class RunStatus { queued, running, done, failed, cancelled, unstable };
+enum class RunState { queued, running, done, failed, cancelled, unstable };
 enum class CampaignStatus { queued, running, done, failed, cancelled };
 
-std::string_view to_string(RunStatus status);
+std::string_view to_string(RunState status);
 std::string_view to_string(CampaignStatus status);
-RunStatus parse_run_status(std::string_view text);  // DbError on an unknown name
+RunState parse_run_state(std::string_view text);  // DbError on an unknown name
 CampaignStatus parse_campaign_status(std::string_view text);
 
 // One design point (or one replicate of it) of a new campaign, with the run that computes it.
@@ -48,7 +48,7 @@ struct Run {
   std::string hash;
   std::string scene_json;
   std::uint64_t seed = 0;
-  RunStatus status = RunStatus::queued;
+  RunState status = RunState::queued;
   int attempts = 0;  // how many times the run was claimed (launched)
   std::optional<std::int64_t> worker_pid;
   std::optional<double> started_at;  // unix seconds
@@ -65,7 +65,7 @@ struct RunRecord {
 
 // What a worker reported for a run. `status` is done, failed or unstable.
 struct RunResult {
-  RunStatus status = RunStatus::done;
+  RunState status = RunState::done;
   std::map<std::string, double> metrics;      // NaN is stored (as NULL) and read back as NaN
   std::map<std::string, std::string> series;  // key -> JSON text; must be valid JSON
   double wall_time_s = 0;
@@ -73,7 +73,7 @@ struct RunResult {
 };
 
 // Counted over the campaign's links: a run shared by two points counts twice.
-struct Progress {
+struct CampaignProgress {
   std::int64_t total = 0;
   std::int64_t queued = 0;
   std::int64_t running = 0;
@@ -96,7 +96,7 @@ struct CampaignRun {
   std::int64_t replicate_index = 0;
   std::string factors_json;
   std::string run_hash;
-  RunStatus status = RunStatus::queued;
+  RunState status = RunState::queued;
   int attempts = 0;
 };
 
@@ -107,7 +107,7 @@ struct MetricRow {
   std::int64_t replicate_index = 0;
   std::string factors_json;
   std::string run_hash;
-  RunStatus run_status = RunStatus::done;
+  RunState run_status = RunState::done;
   std::string key;
   double value = 0;  // NaN where the worker reported NaN
 };
@@ -179,7 +179,7 @@ class Store {
   // For queued/running/done/failed. Cancelling goes through cancel_campaign(), and a
   // cancelled campaign stays cancelled.
   void set_campaign_status(std::int64_t id, CampaignStatus status);
-  Progress campaign_progress(std::int64_t campaign_id);
+  CampaignProgress campaign_progress(std::int64_t campaign_id);
   std::vector<CampaignRun> campaign_runs(std::int64_t campaign_id);  // by point, replicate
   // Its queued runs become cancelled, except those another non-cancelled campaign links.
   // Running runs are left to finish or be stopped by the scheduler. Returns runs cancelled.
@@ -199,7 +199,7 @@ class Store {
   // A running run that failed: queued again if attempts < max_attempts, else failed; the
   // reason is kept either way. A run no longer linked by a non-cancelled campaign becomes
   // cancelled instead of queued. Returns the new status.
-  RunStatus fail_or_requeue(std::string_view run_hash, std::string_view reason, int max_attempts);
+  RunState fail_or_requeue(std::string_view run_hash, std::string_view reason, int max_attempts);
   // On resume after the orchestrator died: every running run goes back to queued (attempts
   // kept, so runs that crash the orchestrator still run out of retries), or to cancelled if no
   // non-cancelled campaign links it. Returns how many were queued again.

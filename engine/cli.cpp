@@ -35,12 +35,12 @@ void install_cancel_handler() {
   sigaction(SIGINT, &sa, nullptr);
 }
 
-int exit_code_for(RunStatus s) {
+int exit_code_for(RunOutcome s) {
   switch (s) {
-    case RunStatus::Ok: return kExitOk;
-    case RunStatus::Unstable: return kExitUnstable;
-    case RunStatus::Cancelled: return kExitCancelled;
-    case RunStatus::Failed: return kExitFailure;
+    case RunOutcome::Ok: return kExitOk;
+    case RunOutcome::Unstable: return kExitUnstable;
+    case RunOutcome::Cancelled: return kExitCancelled;
+    case RunOutcome::Failed: return kExitFailure;
   }
   return kExitFailure;
 }
@@ -57,7 +57,7 @@ bool parse_threads(const char* cmd, const std::string& v, int& threads) {
   return true;
 }
 
-void progress_bar(const Progress& p) {
+void progress_bar(const RunProgress& p) {
   const int width = 30;
   const int filled = static_cast<int>(p.fraction * width);
   std::fprintf(stderr, "\r[%.*s%*s] %5.1f%%  %-10s t=%.4g s  %.3g particle-steps/s  ETA %s   ",
@@ -153,7 +153,7 @@ int cmd_sim(const std::vector<std::string>& args) {
     Result res = scene->run(opts);
     if (tty) std::fprintf(stderr, "\n");
     write_file_atomic(out_dir + "/result.json", res.to_json().dump(2) + "\n");
-    std::cout << json{{"status", run_status_name(res.status)}, {"reason", res.reason},
+    std::cout << json{{"status", run_outcome_name(res.status)}, {"reason", res.reason},
                       {"metrics", res.metrics}, {"timings", res.timings}}.dump(2)
               << "\n";
     return exit_code_for(res.status);
@@ -200,7 +200,7 @@ int cmd_worker(const std::vector<std::string>& args) {
     opts.threads = threads;
     opts.out_dir = out_dir;
     opts.cancel = &g_cancel;
-    opts.progress = [](const Progress& p) {
+    opts.progress = [](const RunProgress& p) {
       std::cout << json{{"event", "progress"},
                         {"phase", p.phase},
                         {"sim_time_s", p.sim_time_s},
@@ -218,15 +218,15 @@ int cmd_worker(const std::vector<std::string>& args) {
       for (;;) ::pause();
     }
     Result res = scene->run(opts);
-    if (g_cancel.load() && res.status == RunStatus::Ok) {
-      res.status = RunStatus::Cancelled;
+    if (g_cancel.load() && res.status == RunOutcome::Ok) {
+      res.status = RunOutcome::Cancelled;
       res.reason = "cancelled by SIGTERM";
     }
     std::string text = res.to_json().dump(2) + "\n";
     if (fault == WorkerFault::corrupt_result) text = std::string(1, '\0') + "\xff not a result {";
     if (fault == WorkerFault::partial_result) text.resize(text.size() / 2);
     write_file_atomic(out_dir + "/result.json", text);
-    std::cout << json{{"event", "done"}, {"status", run_status_name(res.status)}, {"reason", res.reason}}.dump()
+    std::cout << json{{"event", "done"}, {"status", run_outcome_name(res.status)}, {"reason", res.reason}}.dump()
               << std::endl;
     return exit_code_for(res.status);
   } catch (const InputError& e) {

@@ -10,7 +10,7 @@ namespace ss {
 
 json Result::to_json() const {
   json j;
-  j["status"] = run_status_name(status);
+  j["status"] = run_outcome_name(status);
   j["reason"] = reason;
   j["metrics"] = metrics;
   j["series"] = series;
@@ -183,7 +183,7 @@ void finish_result(Result& res, const System& sys, double wall_s, int64_t steps)
   for (const auto& [kind, ratio] : sys.max_overlap_by_contact()) by_kind[kind] = ratio;
   res.series["overlap"] = {{"max_ratio_by_contact", by_kind},
                            {"time_of_max_ms", sys.max_overlap_time() * 1e3}};
-  if (res.status != RunStatus::Ok) {
+  if (res.status != RunOutcome::Ok) {
     // physics.md: the partial metrics of an unstable run are not reported as valid.
     res.series["partial_metrics"] = res.metrics;
     res.metrics = json::object();
@@ -201,7 +201,7 @@ void ProgressReporter::update(const std::string& phase, double sim_time, double 
   if (last_ >= 0 && now - last_ < 0.25 && fraction < 1.0 && phase == last_phase_) return;
   last_ = now;
   last_phase_ = phase;
-  Progress p;
+  RunProgress p;
   p.phase = phase;
   p.sim_time_s = sim_time;
   p.fraction = std::clamp(fraction, 0.0, 1.0);

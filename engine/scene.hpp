@@ -16,7 +16,7 @@
 namespace ss {
 
 struct Result {
-  RunStatus status = RunStatus::Ok;
+  RunOutcome status = RunOutcome::Ok;
   std::string reason;
   json metrics = json::object();
   json series = json::object();
@@ -24,7 +24,7 @@ struct Result {
   json to_json() const;
 };
 
-struct Progress {
+struct RunProgress {
   std::string phase;
   double sim_time_s = 0;
   double fraction = 0;  // of the whole run, in [0, 1]
@@ -35,7 +35,7 @@ struct Progress {
 struct RunOptions {
   int threads = 1;
   std::string out_dir;  // where a scene may write extra files (final state, snapshots)
-  std::function<void(const Progress&)> progress;  // called every few hundred ms at most
+  std::function<void(const RunProgress&)> progress;  // called every few hundred ms at most
   const std::atomic<bool>* cancel = nullptr;       // set asynchronously to stop at a step boundary
 };
 

@@ -54,16 +54,6 @@ inline void accumulate_rows(size_t m, const int32_t* BI, const int32_t* BJ, doub
 }  // namespace
 
 
-const char* run_status_name(RunStatus s) {
-  switch (s) {
-    case RunStatus::Ok: return "ok";
-    case RunStatus::Unstable: return "unstable";
-    case RunStatus::Failed: return "failed";
-    case RunStatus::Cancelled: return "cancelled";
-  }
-  return "failed";
-}
-
 System::System(SystemConfig cfg) : cfg_(std::move(cfg)) {}
 
 size_t System::add_particle(double radius, const Vec3& pos, const Vec3& vel, const Vec3& w,
@@ -104,8 +94,8 @@ double System::rayleigh_dt() const {
   return t;
 }
 
-void System::set_status(RunStatus s, const std::string& reason) {
-  if (status_ == RunStatus::Ok) {
+void System::set_status(RunOutcome s, const std::string& reason) {
+  if (status_ == RunOutcome::Ok) {
     status_ = s;
     reason_ = reason;
   }
@@ -893,7 +883,7 @@ void System::wall_forces(size_t w, int t) {
 
 void System::step() {
   if (!initialized_) initialize();
-  if (status_ != RunStatus::Ok) return;
+  if (status_ != RunOutcome::Ok) return;
   const size_t n = p_.size();
   const double dt = cfg_.dt, h = 0.5 * dt;
   const int nt = threads_for(n);
@@ -967,7 +957,7 @@ void System::step() {
   time_ += dt;
   ++steps_;
   if (!(vmax2 <= cfg_.max_speed * cfg_.max_speed)) {
-    set_status(RunStatus::Unstable,
+    set_status(RunOutcome::Unstable,
                std::isfinite(vmax2)
                    ? "runaway speed " + format_number(std::sqrt(vmax2)) + " m/s above the limit " +
                          format_number(cfg_.max_speed) + " m/s at step " + std::to_string(steps_)
@@ -981,7 +971,7 @@ void System::step() {
   else if (2.0 * margin_moved_ > 0.999 * margin_) filter_candidates();
   (this->*force_kernel_)(true);
   if (!(last_overlap_ <= cfg_.overlap_abort)) {
-    set_status(RunStatus::Unstable,
+    set_status(RunOutcome::Unstable,
                std::isfinite(last_overlap_)
                    ? "overlap ratio delta/2R = " + format_number(last_overlap_) +
                          " above the abort threshold " + format_number(cfg_.overlap_abort) +
@@ -995,7 +985,7 @@ void System::step() {
 int64_t System::run(int64_t nsteps) {
   if (!initialized_) initialize();
   int64_t done = 0;
-  while (done < nsteps && status_ == RunStatus::Ok) {
+  while (done < nsteps && status_ == RunOutcome::Ok) {
     step();
     ++done;
   }

@@ -12,6 +12,7 @@
 #include "engine/contact_batch.hpp"
 #include "engine/contact_law.hpp"
 #include "engine/material.hpp"
+#include "engine/run_outcome.hpp"
 #include "engine/vec3.hpp"
 
 namespace ss {
@@ -43,9 +44,6 @@ struct Domain {
   std::array<bool, 3> periodic{false, false, false};
   std::array<double, 3> lo{0, 0, 0}, hi{0, 0, 0};  // used on periodic axes
 };
-
-enum class RunStatus { Ok, Unstable, Failed, Cancelled };
-const char* run_status_name(RunStatus s);
 
 struct SystemConfig {
   Material material;                // the powder's
@@ -104,7 +102,7 @@ class System {
   double time() const { return time_; }
   int64_t steps() const { return steps_; }
   double dt() const { return cfg_.dt; }
-  RunStatus status() const { return status_; }
+  RunOutcome status() const { return status_; }
   const std::string& reason() const { return reason_; }
   double max_overlap_ratio_seen() const { return max_overlap_seen_; }
   double last_max_overlap_ratio() const { return last_overlap_; }
@@ -134,7 +132,7 @@ class System {
   // Bytes held per particle in particle arrays, neighbour lists and contact history.
   size_t memory_bytes() const;
   // Mark the run failed/unstable from outside (e.g. a scene's own checks).
-  void set_status(RunStatus s, const std::string& reason);
+  void set_status(RunOutcome s, const std::string& reason);
   // Remove particles (e.g. powder that left the plate); history of the rest is kept.
   void remove_particles(const std::vector<size_t>& indices);
 
@@ -216,7 +214,7 @@ class System {
   double time_ = 0;
   int64_t steps_ = 0;
   int64_t rebuilds_ = 0;
-  RunStatus status_ = RunStatus::Ok;
+  RunOutcome status_ = RunOutcome::Ok;
   std::string reason_;
   double max_overlap_seen_ = 0;
   double last_overlap_ = 0;

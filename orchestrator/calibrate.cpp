@@ -599,7 +599,7 @@ struct RunModel::Impl {
   campaign::LocalExecutor executor;
   std::int64_t next_point = 0;
   struct Outcome {
-    db::RunStatus status = db::RunStatus::failed;
+    db::RunState status = db::RunState::failed;
     std::map<std::string, double> metrics;
   };
   std::map<std::string, Outcome> cache;  // by run hash
@@ -619,7 +619,7 @@ struct RunModel::Impl {
     const auto rec = store.get_run(hash);
     if (!rec) return false;
     const auto st = rec->run.status;
-    if (st != db::RunStatus::done && st != db::RunStatus::failed && st != db::RunStatus::unstable)
+    if (st != db::RunState::done && st != db::RunState::failed && st != db::RunState::unstable)
       return false;
     cache[hash] = {st, rec->metrics};
     return true;
@@ -707,7 +707,7 @@ std::vector<std::vector<double>> RunModel::evaluate(const std::vector<EvalReques
     // The calibration goes on: its campaign stays running until the fit ends.
     m.store.set_campaign_status(m.campaign_id, db::CampaignStatus::running);
     for (const auto& pr : to_run)
-      if (!m.load(pr.run_hash)) m.cache[pr.run_hash] = {db::RunStatus::failed, {}};
+      if (!m.load(pr.run_hash)) m.cache[pr.run_hash] = {db::RunState::failed, {}};
   }
 
   std::vector<std::vector<double>> out(batch.size(),
@@ -716,7 +716,7 @@ std::vector<std::vector<double>> RunModel::evaluate(const std::vector<EvalReques
     for (std::size_t k = 0; k < spec.targets.size(); ++k) {
       const auto& t = spec.targets[k];
       const auto& o = m.cache.at(hashes[r][t.scene]);
-      if (o.status != db::RunStatus::done) continue;
+      if (o.status != db::RunState::done) continue;
       const auto it = o.metrics.find(t.metric);
       if (it == o.metrics.end()) {
         std::string known;

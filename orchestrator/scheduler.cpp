@@ -66,9 +66,9 @@ CampaignState campaign_state(db::Store& store, std::int64_t campaign_id) {
 db::RunResult result_from_json(const json& result, double fallback_wall_s) {
   db::RunResult r;
   const std::string status = result.value("status", "failed");
-  r.status = status == "ok"         ? db::RunStatus::done
-             : status == "unstable" ? db::RunStatus::unstable
-                                    : db::RunStatus::failed;
+  r.status = status == "ok"         ? db::RunState::done
+             : status == "unstable" ? db::RunState::unstable
+                                    : db::RunState::failed;
   r.reason = result.value("reason", "");
   if (const auto m = result.find("metrics"); m != result.end() && m->is_object()) {
     for (auto it = m->begin(); it != m->end(); ++it) {
@@ -108,7 +108,7 @@ bool Scheduler::keep_finished_result(std::int64_t campaign_id, const Job& job) {
   const auto result = read_json_object_file(path);
   if (!result) return false;
   const db::RunResult r = result_from_json(*result, 0);
-  if (r.status != db::RunStatus::done && r.status != db::RunStatus::unstable) return false;
+  if (r.status != db::RunState::done && r.status != db::RunState::unstable) return false;
   store_.record_result(job.run_hash, r);
   store_.add_event("run_result_kept", "finished while no orchestrator was watching: " + path,
                    campaign_id, job.run_hash);
@@ -119,9 +119,9 @@ std::int64_t Scheduler::keep_finished_results(std::int64_t campaign_id) {
   std::int64_t kept = 0;
   std::set<std::string> seen;
   for (const auto& link : store_.campaign_runs(campaign_id)) {
-    if (link.status != db::RunStatus::running || !seen.insert(link.run_hash).second) continue;
+    if (link.status != db::RunState::running || !seen.insert(link.run_hash).second) continue;
     const auto record = store_.get_run(link.run_hash);
-    if (!record || record->run.status != db::RunStatus::running) continue;
+    if (!record || record->run.status != db::RunState::running) continue;
     const Job job{link.run_hash, record->run.scene_json, record->run.attempts,
                   options_.run_timeout_s};
     kept += keep_finished_result(campaign_id, job);
@@ -135,9 +135,9 @@ void Scheduler::recover(std::int64_t campaign_id) {
   std::set<std::string> seen;
   std::int64_t requeued = 0, adopted = 0, kept = 0;
   for (const auto& link : store_.campaign_runs(campaign_id)) {
-    if (link.status != db::RunStatus::running || !seen.insert(link.run_hash).second) continue;
+    if (link.status != db::RunState::running || !seen.insert(link.run_hash).second) continue;
     const auto record = store_.get_run(link.run_hash);
-    if (!record || record->run.status != db::RunStatus::running) continue;
+    if (!record || record->run.status != db::RunState::running) continue;
     Job job{link.run_hash, record->run.scene_json, record->run.attempts, options_.run_timeout_s};
     if (record->run.worker_pid && executor_.adopt(job, JobHandle{*record->run.worker_pid})) {
       in_flight_[link.run_hash] = {job, JobHandle{*record->run.worker_pid}};
@@ -192,15 +192,15 @@ void Scheduler::check_store(std::int64_t campaign_id, bool& cancelling) {
   }
   for (auto& [hash, f] : in_flight_) {
     const auto record = store_.get_run(hash);
-    if (record && record->run.status != db::RunStatus::running) executor_.cancel(f.handle);
+    if (record && record->run.status != db::RunState::running) executor_.cancel(f.handle);
   }
 }
 
 void Scheduler::retry(std::int64_t campaign_id, const std::string& hash, const std::string& reason,
                       int max_attempts) {
   const auto next = store_.fail_or_requeue(hash, reason, max_attempts);
-  const char* kind = next == db::RunStatus::queued      ? "run_retry"
-                     : next == db::RunStatus::cancelled ? "run_cancelled"
+  const char* kind = next == db::RunState::queued      ? "run_retry"
+                     : next == db::RunState::cancelled ? "run_cancelled"
                                                         : "run_failed";
   store_.add_event(kind, reason, campaign_id, hash);
 }
@@ -208,7 +208,7 @@ void Scheduler::retry(std::int64_t campaign_id, const std::string& hash, const s
 void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
   in_flight_.erase(f.run_hash);
   const auto record = store_.get_run(f.run_hash);
-  if (!record || record->run.status != db::RunStatus::running) {
+  if (!record || record->run.status != db::RunState::running) {
     // Cancelled on its own while it ran: the store already says so.
     store_.add_event("run_stopped", "worker stopped after the run was cancelled", campaign_id,
                      f.run_hash);
@@ -220,9 +220,9 @@ void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
   if (f.cancelled && f.end == FinishedJob::End::exited && (f.exit_code == 0 || f.exit_code == 3)) {
     if (const auto result = read_json_object_file(f.result_path)) {
       db::RunResult r = result_from_json(*result, f.wall_s);
-      if (r.status == db::RunStatus::done || r.status == db::RunStatus::unstable) {
+      if (r.status == db::RunState::done || r.status == db::RunState::unstable) {
         store_.record_result(f.run_hash, r);
-        if (r.status == db::RunStatus::unstable)
+        if (r.status == db::RunState::unstable)
           store_.add_event("run_unstable", r.reason, campaign_id, f.run_hash);
         return;
       }
@@ -261,9 +261,9 @@ void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
   }
   if (result && (f.exit_code == 0 || f.exit_code == 3)) {
     db::RunResult r = result_from_json(*result, f.wall_s);
-    if (r.status == db::RunStatus::done || r.status == db::RunStatus::unstable) {
+    if (r.status == db::RunState::done || r.status == db::RunState::unstable) {
       store_.record_result(f.run_hash, r);
-      if (r.status == db::RunStatus::unstable)
+      if (r.status == db::RunState::unstable)
         store_.add_event("run_unstable", r.reason, campaign_id, f.run_hash);
       return;
     }

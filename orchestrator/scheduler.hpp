@@ -22,7 +22,7 @@ struct CampaignState {
   std::int64_t id = 0;
   std::string name;
   db::CampaignStatus status = db::CampaignStatus::queued;
-  db::Progress progress;
+  db::CampaignProgress progress;
   double mean_run_wall_s = 0;  // over the campaign's runs that have a wall time
   double eta_s = -1;           // -1 while unknown (no run finished yet)
   // {"id", "name", "status", "total", "done", "failed", "running", "queued", "unstable",

@@ -76,7 +76,7 @@ struct CollisionScene : Scene {
     std::vector<double> st, sd, sf;
     const int64_t stride = std::max<int64_t>(1, static_cast<int64_t>(tc / dt / 200.0));
     int64_t steps = 0;
-    while (sys.time() < t_end && sys.status() == RunStatus::Ok) {
+    while (sys.time() < t_end && sys.status() == RunOutcome::Ok) {
       sys.step();
       ++steps;
       overlap_and_force(delta, fn, vrn);
@@ -99,7 +99,7 @@ struct CollisionScene : Scene {
       prog.update("collision", t, t / t_end, steps);
       if (t_stop > 0 && t > t_stop + 5 * dt) break;  // separated: the outcome is known
       if (prog.cancelled()) {
-        sys.set_status(RunStatus::Cancelled, "cancelled");
+        sys.set_status(RunOutcome::Cancelled, "cancelled");
         break;
       }
     }

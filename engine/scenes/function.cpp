@@ -29,7 +29,7 @@ struct FunctionScene : Scene {
     while (monotonic_seconds() - t0 < delay_s) {
       if (opts.cancel && opts.cancel->load()) {
         Result res;
-        res.status = RunStatus::Cancelled;
+        res.status = RunOutcome::Cancelled;
         res.reason = "cancelled during delay_s";
         res.timings["wall_time_s"] = monotonic_seconds() - t0;
         return res;

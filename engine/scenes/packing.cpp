@@ -61,12 +61,12 @@ struct PackingScene : Scene {
     const double t0 = monotonic_seconds();
     int64_t done = 0;
     const double n = static_cast<double>(sys.particles().size());
-    while (done < total && sys.status() == RunStatus::Ok) {
+    while (done < total && sys.status() == RunOutcome::Ok) {
       const int64_t chunk = std::min<int64_t>(200, total - done);
       done += sys.run(chunk);
       prog.update("settle", sys.time(), static_cast<double>(done) / static_cast<double>(total), done);
       if (prog.cancelled()) {
-        sys.set_status(RunStatus::Cancelled, "cancelled");
+        sys.set_status(RunOutcome::Cancelled, "cancelled");
         break;
       }
       if (!steps && ke_threshold > 0 && sys.kinetic_energy() / n < ke_threshold) break;

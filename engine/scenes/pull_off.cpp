@@ -34,7 +34,7 @@ struct PullOffScene : Scene {
     int64_t steps = 0;
     std::vector<double> sd, sf;
     const int64_t stride = std::max<int64_t>(1, static_cast<int64_t>(t_end / sys.dt() / 400));
-    while (sys.time() < t_end && sys.status() == RunStatus::Ok) {
+    while (sys.time() < t_end && sys.status() == RunOutcome::Ok) {
       sys.step();
       ++steps;
       const double delta = r0 + r1 - (p.x[1] - p.x[0]);
@@ -44,7 +44,7 @@ struct PullOffScene : Scene {
       prog.update("pull", sys.time(), sys.time() / t_end, steps);
       if (delta < -1e-3 * r_eff) break;
       if (prog.cancelled()) {
-        sys.set_status(RunStatus::Cancelled, "cancelled");
+        sys.set_status(RunOutcome::Cancelled, "cancelled");
         break;
       }
     }

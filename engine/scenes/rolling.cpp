@@ -63,7 +63,7 @@ struct RollingScene : Scene {
     const int64_t stride = std::max<int64_t>(1, static_cast<int64_t>((t_end / dt) / 2000));
     int64_t steps = 0, after = 0, flips = 0;
     double last_sign = 0;
-    while (sys.status() == RunStatus::Ok) {
+    while (sys.status() == RunOutcome::Ok) {
       if (t_stop < 0 && sys.time() >= t_end) break;
       if (t_stop >= 0 && after >= steps_after_stop) break;
       sys.step();
@@ -94,7 +94,7 @@ struct RollingScene : Scene {
       const double total = t_end / dt + static_cast<double>(steps_after_stop);
       prog.update(t_stop < 0 ? "rolling" : "at rest", t, static_cast<double>(steps) / total, steps);
       if (prog.cancelled()) {
-        sys.set_status(RunStatus::Cancelled, "cancelled");
+        sys.set_status(RunOutcome::Cancelled, "cancelled");
         break;
       }
     }

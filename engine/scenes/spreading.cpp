@@ -304,8 +304,8 @@ Result SpreadingScene::run(const RunOptions& opts) {
     if (sys.steps() % P.removal_interval == 0 || k < n) remove_escaped();
     take_snapshots();
     prog.update(phase, sys.time(), static_cast<double>(done) / static_cast<double>(planned), done);
-    if (prog.cancelled()) sys.set_status(RunStatus::Cancelled, "cancelled");
-    return sys.status() == RunStatus::Ok;
+    if (prog.cancelled()) sys.set_status(RunOutcome::Cancelled, "cancelled");
+    return sys.status() == RunOutcome::Ok;
   };
   take_snapshots();  // a snapshot at t = 0 is the generated powder
   auto chunk_to_boundary = [&](int64_t left) {
@@ -395,13 +395,13 @@ Result SpreadingScene::run(const RunOptions& opts) {
   };
 
   int64_t k_spread = 0;
-  bool ok = sys.status() == RunStatus::Ok;
+  bool ok = sys.status() == RunOutcome::Ok;
   while (ok && k_spread < spread_steps) {
     const double np = static_cast<double>(sys.particles().size());
     sys.step();
     ++k_spread, ++done;
     particle_steps += np;
-    if (sys.status() != RunStatus::Ok) break;
+    if (sys.status() != RunOutcome::Ok) break;
     take_snapshots();
     const BoxWall& b = sys.walls()[blade_w];
     const double front = b.hi.x;
@@ -458,9 +458,9 @@ Result SpreadingScene::run(const RunOptions& opts) {
       remove_escaped();
       prog.update("spreading", sys.time(), static_cast<double>(done) / static_cast<double>(planned),
                   done);
-      if (prog.cancelled()) sys.set_status(RunStatus::Cancelled, "cancelled");
+      if (prog.cancelled()) sys.set_status(RunOutcome::Cancelled, "cancelled");
     }
-    ok = sys.status() == RunStatus::Ok;
+    ok = sys.status() == RunOutcome::Ok;
   }
   const double blade_final_front = sys.walls()[blade_w].hi.x;
   {
@@ -473,7 +473,7 @@ Result SpreadingScene::run(const RunOptions& opts) {
 
   const double t_settle0 = monotonic_seconds();
   const int64_t settle_end = sys.steps() + settle_steps;
-  while (sys.status() == RunStatus::Ok && sys.steps() < settle_end)
+  while (sys.status() == RunOutcome::Ok && sys.steps() < settle_end)
     if (!advance(chunk_to_boundary(settle_end - sys.steps()), "settle")) break;
   const double t_settle = monotonic_seconds() - t_settle0;
 
@@ -481,7 +481,7 @@ Result SpreadingScene::run(const RunOptions& opts) {
   const double t_an0 = monotonic_seconds();
   prog.update("analysis", sys.time(), static_cast<double>(done) / static_cast<double>(planned),
               done);
-  if (sys.status() == RunStatus::Ok) remove_escaped();
+  if (sys.status() == RunOutcome::Ok) remove_escaped();
   const ParticleStore& p = sys.particles();
   const double front = sys.walls()[blade_w].hi.x;
   OwnedParticles bed;
@@ -516,7 +516,7 @@ Result SpreadingScene::run(const RunOptions& opts) {
   m["rest_ke_per_particle_J"] = rest_ke;
   m["blade_start_x_mm"] = x_start * 1e3;
   m["blade_end_x_mm"] = blade_final_front * 1e3;
-  const bool ok_state = sys.status() == RunStatus::Ok;
+  const bool ok_state = sys.status() == RunOutcome::Ok;
   if (P.record_bed && ok_state) {
     analysis::BedRegion reg;
     reg.x0 = P.blind_length;

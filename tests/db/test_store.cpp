@@ -61,7 +61,7 @@ std::int64_t scalar(const std::string& path, const char* sql) {
   return s.int64_at(0);
 }
 
-RunStatus status_of(Store& store, const std::string& hash) {
+RunState status_of(Store& store, const std::string& hash) {
   auto r = store.get_run(hash);
   if (!r) throw std::runtime_error("no run " + hash);
   return r->run.status;
@@ -251,7 +251,7 @@ TEST_F(StoreTest, CreateCampaignIsAllOrNothing) {
   ASSERT_EQ(store.list_campaigns().size(), 1u);
   EXPECT_EQ(scalar(path_, "SELECT count(*) FROM runs"), 1);
   EXPECT_EQ(scalar(path_, "SELECT count(*) FROM campaign_runs"), links_before);
-  EXPECT_EQ(status_of(store, hash_of(1)), RunStatus::cancelled);
+  EXPECT_EQ(status_of(store, hash_of(1)), RunState::cancelled);
 }
 
 TEST_F(StoreTest, CampaignsSharingAHashShareOneRun) {
@@ -265,10 +265,10 @@ TEST_F(StoreTest, CampaignsSharingAHashShareOneRun) {
     auto run = store.claim_next_run(a, 100);
     ASSERT_TRUE(run);
     EXPECT_EQ(run->hash, hash_of(expected));  // first queued point first
-    store.record_result(run->hash, RunResult{RunStatus::done, {{"H_mean_um", 40.0}}, {}, 1.0, ""});
+    store.record_result(run->hash, RunResult{RunState::done, {{"H_mean_um", 40.0}}, {}, 1.0, ""});
   }
-  Progress pa = store.campaign_progress(a);
-  Progress pb = store.campaign_progress(b);
+  CampaignProgress pa = store.campaign_progress(a);
+  CampaignProgress pb = store.campaign_progress(b);
   EXPECT_EQ(pa.total, 3);
   EXPECT_EQ(pa.done, 2);
   EXPECT_EQ(pa.queued, 1);
@@ -321,7 +321,7 @@ TEST_F(StoreTest, ListGetAndStatusOfCampaigns) {
   auto links = store.campaign_runs(a);
   ASSERT_EQ(links.size(), 1u);
   EXPECT_EQ(links[0].run_hash, hash_of(1));
-  EXPECT_EQ(links[0].status, RunStatus::queued);
+  EXPECT_EQ(links[0].status, RunState::queued);
 }
 
 // ------------------------------------------------------------------ claims
@@ -358,7 +358,7 @@ TEST_F(StoreTest, ConcurrentClaimsFromThreadsNeverShareARun) {
   EXPECT_EQ(unique.size(), static_cast<size_t>(kRuns));
   Store store(path_);
   for (const auto& link : store.campaign_runs(id)) {
-    EXPECT_EQ(link.status, RunStatus::running);
+    EXPECT_EQ(link.status, RunState::running);
     EXPECT_EQ(link.attempts, 1) << link.run_hash;
   }
 }
@@ -399,7 +399,7 @@ TEST_F(StoreTest, ConcurrentClaimsFromProcessesNeverShareARun) {
   int claimed = 0;
   for (const auto& link : store.campaign_runs(id)) {
     auto run = store.get_run(link.run_hash);
-    EXPECT_EQ(run->run.status, RunStatus::running);
+    EXPECT_EQ(run->run.status, RunState::running);
     EXPECT_EQ(run->run.attempts, 1);
     ASSERT_TRUE(run->run.worker_pid);
     EXPECT_TRUE(pids.count(*run->run.worker_pid));
@@ -423,7 +423,7 @@ TEST_F(StoreTest, RecordedResultReadsBack) {
 
   const double inf = std::numeric_limits<double>::infinity();
   RunResult result;
-  result.status = RunStatus::done;
+  result.status = RunState::done;
   result.metrics = {{"H_mean_um", 41.5},
                     {"coverage", 0.93},
                     {"tiny", -1e-300},
@@ -435,7 +435,7 @@ TEST_F(StoreTest, RecordedResultReadsBack) {
 
   auto rec = store.get_run(run->hash);
   ASSERT_TRUE(rec);
-  EXPECT_EQ(rec->run.status, RunStatus::done);
+  EXPECT_EQ(rec->run.status, RunState::done);
   EXPECT_EQ(rec->run.wall_time_s, 12.5);
   ASSERT_TRUE(rec->run.ended_at);
   EXPECT_GE(*rec->run.ended_at, *rec->run.started_at);
@@ -452,7 +452,7 @@ TEST_F(StoreTest, RecordedResultReadsBack) {
   EXPECT_EQ(rows[0].key, "H_mean_um");  // sorted by key within the point
   EXPECT_EQ(rows[0].point_index, 0);
   EXPECT_EQ(rows[0].factors_json, points[0].factors_json);
-  EXPECT_EQ(rows[0].run_status, RunStatus::done);
+  EXPECT_EQ(rows[0].run_status, RunState::done);
   EXPECT_EQ(rows[0].value, 41.5);
 
   EXPECT_THROW(store.record_result(run->hash, result), DbError);  // done, not running
@@ -465,11 +465,11 @@ TEST_F(StoreTest, RecordedResultReadsBack) {
   bad.series["broken"] = "[1, 2";
   EXPECT_THROW(store.record_result(second->hash, bad), DbError);
   auto after = store.get_run(second->hash);
-  EXPECT_EQ(after->run.status, RunStatus::running);
+  EXPECT_EQ(after->run.status, RunState::running);
   EXPECT_TRUE(after->metrics.empty());
   EXPECT_TRUE(after->series.empty());
   RunResult not_a_result;
-  not_a_result.status = RunStatus::queued;
+  not_a_result.status = RunState::queued;
   EXPECT_THROW(store.record_result(second->hash, not_a_result), DbError);
 }
 
@@ -502,10 +502,10 @@ TEST_F(StoreTest, RequeueRunningAfterOrchestratorCrash) {
   Store store(path_);
   EXPECT_EQ(store.campaign_progress(id).running, 3);
   EXPECT_EQ(store.requeue_running(), 3);  // the abandoned campaign's run is not queued again
-  Progress p = store.campaign_progress(id);
+  CampaignProgress p = store.campaign_progress(id);
   EXPECT_EQ(p.queued, 5);
   EXPECT_EQ(p.running, 0);
-  EXPECT_EQ(status_of(store, hash_of(9)), RunStatus::cancelled);
+  EXPECT_EQ(status_of(store, hash_of(9)), RunState::cancelled);
   auto r1 = store.get_run(hash_of(1));
   EXPECT_FALSE(r1->run.worker_pid);
   EXPECT_EQ(r1->run.attempts, 1);
@@ -525,13 +525,13 @@ TEST_F(StoreTest, RetryPolicyCountsAttemptsAndKeepsTheReason) {
     ASSERT_TRUE(run) << attempt;
     EXPECT_EQ(run->attempts, attempt);
     const std::string reason = "worker exited with code " + std::to_string(attempt);
-    const RunStatus next = store.fail_or_requeue(run->hash, reason, kMaxAttempts);
-    EXPECT_EQ(next, attempt < kMaxAttempts ? RunStatus::queued : RunStatus::failed);
+    const RunState next = store.fail_or_requeue(run->hash, reason, kMaxAttempts);
+    EXPECT_EQ(next, attempt < kMaxAttempts ? RunState::queued : RunState::failed);
     EXPECT_EQ(store.get_run(run->hash)->run.reason, reason);
   }
   EXPECT_FALSE(store.claim_next_run(id, 10));
   auto rec = store.get_run(hash_of(1));
-  EXPECT_EQ(rec->run.status, RunStatus::failed);
+  EXPECT_EQ(rec->run.status, RunState::failed);
   EXPECT_EQ(rec->run.attempts, kMaxAttempts);
   EXPECT_EQ(rec->run.reason, "worker exited with code 3");
   EXPECT_EQ(store.campaign_progress(id).failed, 1);
@@ -548,11 +548,11 @@ TEST_F(StoreTest, CancelSparesRunsAnotherActiveCampaignNeeds) {
   ASSERT_EQ(running->hash, hash_of(1));
 
   EXPECT_EQ(store.cancel_campaign(a), 1);  // run 2 only: 1 is running, 3 is b's too
-  EXPECT_EQ(status_of(store, hash_of(1)), RunStatus::running);
-  EXPECT_EQ(status_of(store, hash_of(2)), RunStatus::cancelled);
-  EXPECT_EQ(status_of(store, hash_of(3)), RunStatus::queued);
+  EXPECT_EQ(status_of(store, hash_of(1)), RunState::running);
+  EXPECT_EQ(status_of(store, hash_of(2)), RunState::cancelled);
+  EXPECT_EQ(status_of(store, hash_of(3)), RunState::queued);
   EXPECT_EQ(store.get_campaign(a)->status, CampaignStatus::cancelled);
-  Progress pa = store.campaign_progress(a);
+  CampaignProgress pa = store.campaign_progress(a);
   EXPECT_EQ(pa.running, 1);
   EXPECT_EQ(pa.cancelled, 1);
   EXPECT_EQ(pa.queued, 1);
@@ -562,7 +562,7 @@ TEST_F(StoreTest, CancelSparesRunsAnotherActiveCampaignNeeds) {
   EXPECT_THROW(store.set_campaign_status(b, CampaignStatus::cancelled), DbError);
 
   // The running run of a cancelled campaign is not retried for nobody.
-  EXPECT_EQ(store.fail_or_requeue(hash_of(1), "stopped by cancel", 3), RunStatus::cancelled);
+  EXPECT_EQ(store.fail_or_requeue(hash_of(1), "stopped by cancel", 3), RunState::cancelled);
 
   auto b1 = store.claim_next_run(b, 2);
   auto b2 = store.claim_next_run(b, 2);
@@ -572,7 +572,7 @@ TEST_F(StoreTest, CancelSparesRunsAnotherActiveCampaignNeeds) {
 
   // A new campaign that needs a cancelled run queues it again.
   const auto c = store.create_campaign("c", "{}", points_for({2}));
-  EXPECT_EQ(status_of(store, hash_of(2)), RunStatus::queued);
+  EXPECT_EQ(status_of(store, hash_of(2)), RunState::queued);
   auto c1 = store.claim_next_run(c, 3);
   ASSERT_TRUE(c1);
   EXPECT_EQ(c1->hash, hash_of(2));
@@ -640,7 +640,7 @@ TEST_F(StoreTest, ProcessDyingInsideAWriteTransactionLeavesNothingBehind) {
     EXPECT_EQ(store.integrity_check(), "ok");
     EXPECT_EQ(scalar(path_, "SELECT count(*) FROM runs"), 1);
     EXPECT_EQ(scalar(path_, "SELECT count(*) FROM campaign_runs"), 1);
-    EXPECT_EQ(status_of(store, hash_of(1)), RunStatus::queued);
+    EXPECT_EQ(status_of(store, hash_of(1)), RunState::queued);
     EXPECT_NO_THROW(store.add_event("check", "writable after the crash"));
   }
 }
@@ -689,13 +689,13 @@ TEST_F(StoreTest, KillsAtArbitraryMomentsLeaveEveryResultWhole) {
     // A run is done exactly when all of its results are stored.
     for (const auto& link : store.campaign_runs(id)) {
       auto rec = store.get_run(link.run_hash);
-      const bool done = rec->run.status == RunStatus::done;
+      const bool done = rec->run.status == RunState::done;
       EXPECT_EQ(rec->metrics.size(), done ? size_t{kMetrics} : 0u) << link.run_hash;
       EXPECT_EQ(rec->series.size(), done ? 1u : 0u) << link.run_hash;
-      EXPECT_TRUE(done || rec->run.status == RunStatus::running ||
-                  rec->run.status == RunStatus::queued);
+      EXPECT_TRUE(done || rec->run.status == RunState::running ||
+                  rec->run.status == RunState::queued);
     }
-    Progress p = store.campaign_progress(id);
+    CampaignProgress p = store.campaign_progress(id);
     EXPECT_LE(p.running, 1);  // one claimer: at most the run it was working on
     EXPECT_EQ(p.done + p.running + p.queued, kRuns);
     store.requeue_running();

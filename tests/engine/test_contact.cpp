@@ -43,7 +43,7 @@ TEST(Tangential, RigidRotationOfAPairMakesNoTangentialForce) {
     const Vec3 ft = f - n * dot(f, n);
     max_ft = std::max(max_ft, norm(ft));
   }
-  ASSERT_EQ(sys.status(), RunStatus::Ok) << sys.reason();
+  ASSERT_EQ(sys.status(), RunOutcome::Ok) << sys.reason();
   // The pair has turned by 90 degrees; the spin is unchanged and no tangential force arose
   // (compared with the pull-off force scale 3/2 pi gamma R*).
   const double f_scale = 1.5 * kPi * gamma * Reff;
@@ -73,7 +73,7 @@ TEST(Tangential, SlidingContactHoldsCoulombLimitWithoutSpringGrowth) {
   const double fn = 4.0 / 3.0 * Es * std::sqrt(R) * std::pow(delta, 1.5);
   const double kt = 8 * Gs * std::sqrt(R * delta);
   sys.run(20000);  // slides 20000 * dt * v, far beyond the elastic range
-  ASSERT_EQ(sys.status(), RunStatus::Ok);
+  ASSERT_EQ(sys.status(), RunOutcome::Ok);
   const double slid = 20000 * sys.dt() * v;
   ASSERT_GT(slid, 50 * mu * fn / kt);
   EXPECT_NEAR(std::fabs(p.fx[0]), mu * fn, 1e-9 * mu * fn);
@@ -122,7 +122,7 @@ TEST(Periodic, ContactAcrossTheBoundaryKeepsItsHistory) {
       rebuilds_in_contact += b.rebuilds() - before;
     }
   }
-  ASSERT_EQ(b.status(), RunStatus::Ok) << b.reason();
+  ASSERT_EQ(b.status(), RunOutcome::Ok) << b.reason();
   EXPECT_GE(rebuilds_in_contact, 2);
   EXPECT_GE(steps_in_contact, 200);
   const Vec3 da = a.separation(0, 1), db = b.separation(0, 1);
@@ -174,7 +174,7 @@ TEST(Energy, FrictionlessElasticSystemConservesEnergy) {
     sys.run(100);
     contacts_seen += sys.contact_counts().pair_contacts + sys.contact_counts().wall_contacts;
   }
-  ASSERT_EQ(sys.status(), RunStatus::Ok) << sys.reason();
+  ASSERT_EQ(sys.status(), RunOutcome::Ok) << sys.reason();
   const double e1 = sys.kinetic_energy() + sys.potential_energy();
   const double drift = std::fabs(e1 - e0) / ke0;
   std::printf("energy drift over 1e5 steps: %.3e of the initial kinetic energy (%zu contacts sampled)\n",

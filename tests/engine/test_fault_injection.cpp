@@ -40,7 +40,7 @@ TEST(FunctionDelay, TakesTheWallTimeAskedAndKeepsTheValue) {
   const double took = monotonic_seconds() - t0;
   EXPECT_GE(took, 0.2);
   EXPECT_LT(took, 2.0);
-  ASSERT_EQ(r.status, RunStatus::Ok);
+  ASSERT_EQ(r.status, RunOutcome::Ok);
   // Ishigami (a = 7, b = 0.1) in closed form.
   const double y =
       std::sin(1.0) + 7 * std::pow(std::sin(2.0), 2) + 0.1 * std::pow(3.0, 4) * std::sin(1.0);
@@ -61,7 +61,7 @@ TEST(FunctionDelay, StopsAtCancel) {
   const Result r = parse_scene(s)->run(o);
   stopper.join();
   EXPECT_LT(monotonic_seconds() - t0, 5.0);
-  EXPECT_EQ(r.status, RunStatus::Cancelled);
+  EXPECT_EQ(r.status, RunOutcome::Cancelled);
   EXPECT_FALSE(r.metrics.contains("y"));
 }
 

@@ -160,8 +160,8 @@ TEST(BatchKernel, CandidatesMissNoContact) {
   // touched, that contact's force would be missing and the states would part.
   auto full = cloud(1, 1.0, 400, 6000, 150e-6, 1.0);
   auto cand = cloud(1, 0.25, 400, 6000, 150e-6, 1.0);
-  ASSERT_EQ(full->status(), RunStatus::Ok) << full->reason();
-  ASSERT_EQ(cand->status(), RunStatus::Ok) << cand->reason();
+  ASSERT_EQ(full->status(), RunOutcome::Ok) << full->reason();
+  ASSERT_EQ(cand->status(), RunOutcome::Ok) << cand->reason();
   EXPECT_GT(cand->contact_counts().pair_contacts, 100u);
   EXPECT_GT(cand->candidate_filters(), 2 * cand->rebuilds()) << "the filter between rebuilds was not exercised";
   EXPECT_LT(cand->candidate_pairs(), cand->neighbour_entries());
@@ -195,8 +195,8 @@ TEST(BatchKernel, TwoThreadsLoseNoContribution) {
   auto one = cloud(1, 0.25, 2500, steps, 150e-6, 1.0);
   auto two = cloud(2, 0.25, 2500, steps, 150e-6, 1.0);
   auto two_again = cloud(2, 0.25, 2500, steps, 150e-6, 1.0);
-  ASSERT_EQ(one->status(), RunStatus::Ok) << one->reason();
-  ASSERT_EQ(two->status(), RunStatus::Ok) << two->reason();
+  ASSERT_EQ(one->status(), RunOutcome::Ok) << one->reason();
+  ASSERT_EQ(two->status(), RunOutcome::Ok) << two->reason();
   EXPECT_GT(two->contact_counts().pair_contacts, 150u);
   const auto &p = one->particles(), &q = two->particles();
   double dx = 0, dv = 0, vmax = 0;

@@ -57,7 +57,7 @@ TEST_P(ElasticCollision, DurationAndOverlapMatchHertz) {
   const auto& c = GetParam();
   const double v = 0.2;
   Result r = run(elastic_collision(c.target, c.radii_um, v));
-  ASSERT_EQ(r.status, RunStatus::Ok) << r.reason;
+  ASSERT_EQ(r.status, RunOutcome::Ok) << r.reason;
   double m_eff, r_eff;
   const double r0 = c.radii_um[0] * 1e-6;
   if (c.radii_um.size() == 1) {
@@ -89,7 +89,7 @@ TEST_P(Restitution, MeasuredMatchesInput) {
                                0.2);
     s = all_contacts(s, "restitution", e);
     Result r = run(s);
-    ASSERT_EQ(r.status, RunStatus::Ok) << r.reason;
+    ASSERT_EQ(r.status, RunOutcome::Ok) << r.reason;
     // Tolerance: the damping of physics.md (beta from the linear-spring relation applied to
     // the Hertz stiffness) gives a restitution within 0.005 of the input over [0.1, 0.9]; the
     // largest deviation, -0.004, is at e = 0.1 (README table).
@@ -103,7 +103,7 @@ TEST(Restitution, ZeroRestitutionIsFiniteAndSticks) {
   json s = elastic_collision("plate", {10}, 0.2);
   s = all_contacts(s, "restitution", 0.0);
   Result r = run(s);
-  ASSERT_EQ(r.status, RunStatus::Ok) << r.reason;
+  ASSERT_EQ(r.status, RunOutcome::Ok) << r.reason;
   const double e = r.metrics["restitution_measured"].get<double>();
   EXPECT_TRUE(std::isfinite(e));
   EXPECT_LT(e, 0.05);
@@ -116,7 +116,7 @@ TEST(Adhesion, PullOffForceIsJkr) {
       s["contact"]["po/po"]["surface_energy"] = gamma;
       s["radii_um"] = radii;
       Result r = run(s);
-      ASSERT_EQ(r.status, RunStatus::Ok) << r.reason;
+      ASSERT_EQ(r.status, RunOutcome::Ok) << r.reason;
       const double R = radii[0] * radii[1] / (radii[0] + radii[1]) * 1e-6;
       const double expected = 1.5 * std::numbers::pi * gamma * R;
       EXPECT_NEAR(r.metrics["pull_off_force_N"].get<double>(), expected, 0.01 * expected);
@@ -140,7 +140,7 @@ TEST(Adhesion, AdheredPairAtRestStaysAtEquilibriumOverlap) {
   sys.set_dt(0.1 * sys.rayleigh_dt());
   sys.initialize();
   sys.run(200000);
-  ASSERT_EQ(sys.status(), RunStatus::Ok) << sys.reason();
+  ASSERT_EQ(sys.status(), RunOutcome::Ok) << sys.reason();
   const auto& p = sys.particles();
   const double delta = 2 * R - (p.x[1] - p.x[0]);
   EXPECT_NEAR(delta, delta_eq, 0.01 * delta_eq);
@@ -159,7 +159,7 @@ TEST(Rolling, SlideToRollTransition) {
     s["max_time_s"] = 0.003;
     s["steps_after_stop"] = 0;
     Result r = run(s);
-    ASSERT_EQ(r.status, RunStatus::Ok) << r.reason;
+    ASSERT_EQ(r.status, RunOutcome::Ok) << r.reason;
     const double v0 = 0.01, g = 9.81;
     const double t = 2 * v0 / (7 * mu * g);
     ASSERT_TRUE(r.metrics.contains("roll_start_time_s"));
@@ -178,7 +178,7 @@ TEST(Rolling, DecelerationAndRestWithoutChatter) {
     s["spin_rad_s"] = v0 / R;  // launched in pure rolling
     s["steps_after_stop"] = 100000;
     Result r = run(s);
-    ASSERT_EQ(r.status, RunStatus::Ok) << r.reason;
+    ASSERT_EQ(r.status, RunOutcome::Ok) << r.reason;
     const double a = 5.0 / 7.0 * mu_ro * 9.81;
     EXPECT_NEAR(r.metrics["rolling_deceleration_m_s2"].get<double>(), a, 0.02 * a);
     ASSERT_TRUE(r.metrics.contains("stop_time_s"));

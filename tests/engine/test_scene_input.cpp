@@ -84,7 +84,7 @@ TEST(SceneInput, SurfaceEnergyIsScaledWithModulus) {
   s["material"]["E_Pa"] = 2e7;
   RunOptions o;
   Result r = parse_scene(s)->run(o);
-  ASSERT_EQ(r.status, RunStatus::Ok);
+  ASSERT_EQ(r.status, RunOutcome::Ok);
   const double expected = 1.5 * M_PI * 0.5e-3 * std::pow(0.1, 0.4) * 5e-6;
   EXPECT_NEAR(r.metrics["pull_off_force_N"].get<double>(), expected, 0.01 * expected);
 }

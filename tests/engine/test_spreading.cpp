@@ -70,7 +70,7 @@ std::string refusal(const json& scene) {
 
 TEST(SpreadingSmoke, RunsAndFormsABed) {
   const Result& r = smoke();
-  ASSERT_EQ(r.status, RunStatus::Ok) << r.reason;
+  ASSERT_EQ(r.status, RunOutcome::Ok) << r.reason;
   const json& m = r.metrics;
   EXPECT_GT(m["H_mean_um"].get<double>(), 0.0);
   // A bed is a loose packing: denser than nothing, looser than the densest sphere packing.
@@ -100,7 +100,7 @@ TEST(SpreadingSmoke, ParticlesAreConserved) {
 
 TEST(SpreadingSmoke, EveryMetricPresentAndFinite) {
   const Result& r = smoke();
-  ASSERT_EQ(r.status, RunStatus::Ok) << r.reason;
+  ASSERT_EQ(r.status, RunOutcome::Ok) << r.reason;
   const json& m = r.metrics;
   for (const char* key : {"H_mean_um",
                           "H_std_um",
@@ -146,7 +146,7 @@ TEST(SpreadingSmoke, RecordSelectsMetrics) {
   s["record"] = {"bed"};
   s["settle_time_ms"] = 0.0;
   const Result r = run_scene(s);
-  ASSERT_EQ(r.status, RunStatus::Ok) << r.reason;
+  ASSERT_EQ(r.status, RunOutcome::Ok) << r.reason;
   EXPECT_TRUE(r.metrics.contains("H_mean_um"));
   EXPECT_FALSE(r.metrics.contains("RA_HL_deg"));
   EXPECT_FALSE(r.metrics.contains("flow_zones"));
@@ -157,7 +157,7 @@ TEST(SpreadingSmoke, RecordSelectsMetrics) {
 TEST(SpreadingDeterminism, SameSeedSameResult) {
   const Result a = run_scene(mini());
   const Result b = run_scene(mini());
-  ASSERT_EQ(a.status, RunStatus::Ok) << a.reason;
+  ASSERT_EQ(a.status, RunOutcome::Ok) << a.reason;
   EXPECT_EQ(a.metrics.dump(), b.metrics.dump());
   EXPECT_EQ(a.series.dump(), b.series.dump());
 }
@@ -226,13 +226,13 @@ TEST(SpreadingScene, ReportsPhasesAndHonoursCancellation) {
   std::vector<std::string> phases;
   std::atomic<bool> cancel{false};
   RunOptions o;
-  o.progress = [&](const Progress& p) {
+  o.progress = [&](const RunProgress& p) {
     if (phases.empty() || phases.back() != p.phase) phases.push_back(p.phase);
     if (p.phase == "spreading") cancel = true;
   };
   o.cancel = &cancel;
   const Result r = parse_scene(mini())->run(o);
-  EXPECT_EQ(r.status, RunStatus::Cancelled);
+  EXPECT_EQ(r.status, RunOutcome::Cancelled);
   // Reports are throttled in wall time, so a short phase may go unreported; those reported
   // come in the scene's order, starting with the release.
   const std::vector<std::string> order = {"release", "rest", "spreading", "settle", "analysis"};
@@ -254,7 +254,7 @@ TEST(SpreadingScene, VtkSnapshotsAtRequestedTimesChangeNothing) {
   s["record"] = {"bed"};
   s["settle_time_ms"] = 0.0;
   const Result plain = run_scene(s);
-  ASSERT_EQ(plain.status, RunStatus::Ok) << plain.reason;
+  ASSERT_EQ(plain.status, RunOutcome::Ok) << plain.reason;
   // 0 (the generated powder), one during the rest, one while the blade moves, one past the end.
   s["vtk_snapshots_ms"] = {0.0, 1.5, 3.5, 1e4};
   const auto dir = std::filesystem::temp_directory_path() / "ss_spreading_vtk";
@@ -264,7 +264,7 @@ TEST(SpreadingScene, VtkSnapshotsAtRequestedTimesChangeNothing) {
   o.threads = 1;
   o.out_dir = dir.string();
   const Result r = parse_scene(s)->run(o);
-  ASSERT_EQ(r.status, RunStatus::Ok) << r.reason;
+  ASSERT_EQ(r.status, RunOutcome::Ok) << r.reason;
   // Snapshots only look: the metrics are those of the run without them.
   EXPECT_EQ(r.metrics.dump(), plain.metrics.dump());
   ASSERT_TRUE(r.series.contains("vtk_snapshots"));

@@ -29,7 +29,7 @@ void set_all(json& s, const char* key, double v) {
 void expect_stable(const json& scene, const std::string& label) {
   RunOptions o;
   Result r = parse_scene(scene)->run(o);
-  ASSERT_EQ(r.status, RunStatus::Ok) << label << ": " << r.reason;
+  ASSERT_EQ(r.status, RunOutcome::Ok) << label << ": " << r.reason;
   ASSERT_TRUE(r.metrics.contains("max_overlap_ratio")) << label;
   const double ov = r.metrics["max_overlap_ratio"].get<double>();
   EXPECT_TRUE(std::isfinite(ov)) << label;
@@ -93,7 +93,7 @@ TEST(HardCases, ImpactTooFastIsCaughtAndReported) {
   s["normal_velocity_m_s"] = 60.0;  // Hertz overlap ratio about 0.4, far above the criterion
   RunOptions o;
   Result r = parse_scene(s)->run(o);
-  EXPECT_EQ(r.status, RunStatus::Unstable);
+  EXPECT_EQ(r.status, RunOutcome::Unstable);
   EXPECT_NE(r.reason.find("overlap ratio"), std::string::npos) << r.reason;
   EXPECT_NE(r.reason.find("abort threshold"), std::string::npos) << r.reason;
   // Partial metrics are not reported as valid, and nothing is NaN.
@@ -128,7 +128,7 @@ TEST(HardCases, ParticleLargerThanGapJammedUnderMovingBlade) {
   const auto& p = sys.particles();
   const bool finite = std::isfinite(p.x[0]) && std::isfinite(p.z[0]) && std::isfinite(p.vx[0]);
   EXPECT_TRUE(finite);
-  if (sys.status() == RunStatus::Ok) {
+  if (sys.status() == RunOutcome::Ok) {
     EXPECT_LT(sys.max_overlap_ratio_seen(), 0.01);
     EXPECT_GT(p.x[0], 50e-6);  // it was pushed along, not passed through
     EXPECT_LT(p.z[0], R + 1e-6);
@@ -176,7 +176,7 @@ TEST(HardCases, OverlapIsReportedPerContactKindAndTheAbortNamesTheContact) {
     EXPECT_NEAR(sys->max_overlap_ratio_seen(), 0.03, 1e-9);
     EXPECT_EQ(sys->max_overlap_time(), 0.0);  // at rest, pushed apart: largest at the start
     sys->run(1);
-    ASSERT_EQ(sys->status(), RunStatus::Unstable);
+    ASSERT_EQ(sys->status(), RunOutcome::Unstable);
     const std::string& why = sys->reason();
     EXPECT_NE(why.find("abort threshold 0.02"), std::string::npos) << why;
     EXPECT_NE(why.find("particle 0 (R 10 um) and wall plate"), std::string::npos) << why;
@@ -187,7 +187,7 @@ TEST(HardCases, OverlapIsReportedPerContactKindAndTheAbortNamesTheContact) {
     EXPECT_NEAR(sys->max_overlap_by_contact()[0].second, 0.04, 1e-9);
     EXPECT_NEAR(sys->max_overlap_by_contact()[1].second, 0.01, 1e-9);
     sys->run(1);
-    ASSERT_EQ(sys->status(), RunStatus::Unstable);
+    ASSERT_EQ(sys->status(), RunOutcome::Unstable);
     EXPECT_NE(sys->reason().find("particles 1 and 2 (R 10 and 10 um)"), std::string::npos) << sys->reason();
   }
 }
@@ -239,7 +239,7 @@ TEST(Determinism, SameThreadCountGivesBitwiseIdenticalResults) {
   for (int threads : {1, 2}) {
     auto a = bed(threads, false, 0.5e-3, 0.05);
     auto b = bed(threads, false, 0.5e-3, 0.05);
-    ASSERT_EQ(a->status(), RunStatus::Ok) << a->reason();
+    ASSERT_EQ(a->status(), RunOutcome::Ok) << a->reason();
     EXPECT_GT(a->contact_counts().pair_contacts, 100u);
     expect_same_state(*a, *b);
   }

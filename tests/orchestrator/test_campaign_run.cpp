@@ -275,7 +275,7 @@ TEST(CampaignRun, KilledWorkerIsRetriedAndTheCampaignCompletes) {
   for (int i = 0; i < 500 && !pid; ++i) {
     std::this_thread::sleep_for(10ms);
     const auto r = store.get_run(hash);
-    if (r && r->run.status == db::RunStatus::running && r->run.worker_pid &&
+    if (r && r->run.status == db::RunState::running && r->run.worker_pid &&
         *r->run.worker_pid != ::getpid())
       pid = r->run.worker_pid;
   }
@@ -285,7 +285,7 @@ TEST(CampaignRun, KilledWorkerIsRetriedAndTheCampaignCompletes) {
   orchestrator.join();
   EXPECT_EQ(status, db::CampaignStatus::done);
   const auto run = store.get_run(hash);
-  EXPECT_EQ(run->run.status, db::RunStatus::done);
+  EXPECT_EQ(run->run.status, db::RunState::done);
   EXPECT_EQ(run->run.attempts, 2);
   EXPECT_FALSE(run->metrics.empty());
   bool retry_logged = false;
@@ -303,7 +303,7 @@ TEST(CampaignRun, TimeoutsAreRetriedThenTheRunFails) {
   const auto id = create(store, plan);
   EXPECT_EQ(run_local(store, id, plan, dir.path + "/work"), db::CampaignStatus::failed);
   const auto run = store.get_run(plan.runs[0].hash);
-  EXPECT_EQ(run->run.status, db::RunStatus::failed);
+  EXPECT_EQ(run->run.status, db::RunState::failed);
   EXPECT_EQ(run->run.attempts, 2);
   EXPECT_NE(run->run.reason.find("timed out"), std::string::npos) << run->run.reason;
   EXPECT_EQ(campaign_state(store, id).to_json()["status"], "failed");
@@ -356,7 +356,7 @@ TEST(CampaignRun, CancellingOneRunStopsOnlyItsWorker) {
   EXPECT_TRUE(store.cancel_run(hash, "not needed"));
   orchestrator.join();
   EXPECT_EQ(status, db::CampaignStatus::done);  // every run ended; none failed
-  EXPECT_EQ(store.get_run(hash)->run.status, db::RunStatus::cancelled);
+  EXPECT_EQ(store.get_run(hash)->run.status, db::RunState::cancelled);
   EXPECT_FALSE(store.cancel_run(hash, "again")) << "an ended run cannot be cancelled";
 }
 
@@ -390,7 +390,7 @@ TEST(CampaignCli, KilledOrchestratorResumesWithEveryRunComputedOnce) {
     const auto p = store->campaign_progress(1);
     ASSERT_LT(p.done, p.total) << "the campaign ended before the kill; kill earlier";
     for (const auto& link : store->campaign_runs(1))
-      if (link.status == db::RunStatus::done) done_before.insert(link.run_hash);
+      if (link.status == db::RunState::done) done_before.insert(link.run_hash);
   }
   const Cli second =
       run_cli({"campaign", "run", spec_path, "--db", db_path, "--json"}, dir.path + "/second.err");
@@ -406,7 +406,7 @@ TEST(CampaignCli, KilledOrchestratorResumesWithEveryRunComputedOnce) {
   EXPECT_EQ(store.integrity_check(), "ok");
   int relaunched = 0;
   for (const auto& link : store.campaign_runs(1)) {
-    EXPECT_EQ(link.status, db::RunStatus::done);
+    EXPECT_EQ(link.status, db::RunState::done);
     if (done_before.count(link.run_hash)) {
       EXPECT_EQ(link.attempts, 1) << "a finished run ran again";
     }
@@ -481,7 +481,7 @@ TEST(CampaignStore, WorkerPidRunTimesAndRunCancel) {
   EXPECT_DOUBLE_EQ(store.campaign_run_times(id).mean_wall_time_s, 3.0);
   const auto third = store.claim_next_run(id, 1);
   EXPECT_TRUE(store.cancel_run(third->hash, "by hand"));
-  EXPECT_EQ(store.get_run(third->hash)->run.status, db::RunStatus::cancelled);
+  EXPECT_EQ(store.get_run(third->hash)->run.status, db::RunState::cancelled);
   EXPECT_TRUE(store.campaign_progress(id).finished());
 }
 

@@ -67,7 +67,7 @@ class StopWhileFinishing : public Executor {
 };
 
 struct Outcome {
-  db::RunStatus status;
+  db::RunState status;
   int attempts;
   std::map<std::string, double> metrics;
   db::CampaignStatus campaign;
@@ -108,7 +108,7 @@ TEST(SchedulerFaults, AResultFinishedBeforeTheStopIsKeptNotComputedAgain) {
   // The worker wrote its result and exited 0 just as the orchestrator was told to stop.
   const auto o = stop_while_finishing(
       0, R"({"status": "ok", "reason": "", "metrics": {"y": 2.5}, "series": {}, "timings": {}})");
-  EXPECT_EQ(o.status, db::RunStatus::done);
+  EXPECT_EQ(o.status, db::RunState::done);
   EXPECT_EQ(o.attempts, 1);
   ASSERT_EQ(o.metrics.count("y"), 1u);
   EXPECT_EQ(o.metrics.at("y"), 2.5);
@@ -120,14 +120,14 @@ TEST(SchedulerFaults, AWorkerStoppedMidRunGoesBackToTheQueue) {
   // SIGTERM reached the worker in time: it exits 4 (cancelled) with a cancelled result.
   const auto o = stop_while_finishing(
       4, R"({"status": "cancelled", "reason": "cancelled by SIGTERM", "metrics": {}})");
-  EXPECT_EQ(o.status, db::RunStatus::queued);
+  EXPECT_EQ(o.status, db::RunState::queued);
   EXPECT_TRUE(o.metrics.empty());
 }
 
 TEST(SchedulerFaults, AStoppedWorkerWithABrokenResultGoesBackToTheQueue) {
   // Exit 0 but a half-written result: nothing to keep.
   const auto o = stop_while_finishing(0, R"({"status": "ok", "metrics": {"y": 2)");
-  EXPECT_EQ(o.status, db::RunStatus::queued);
+  EXPECT_EQ(o.status, db::RunState::queued);
   EXPECT_TRUE(o.metrics.empty());
 }
 
@@ -178,13 +178,13 @@ Resumed resume_after_death(const std::string& result_text) {
 TEST(SchedulerFaults, AResultWrittenWhileNoOrchestratorWatchedIsKept) {
   // y = 42 is not what the run computes (Ishigami at x2 = x3 = 0 gives sin(x1)): kept, not redone.
   const auto r = resume_after_death(R"({"status": "ok", "metrics": {"y": 42.0}, "series": {}})");
-  EXPECT_EQ(r.left.run.status, db::RunStatus::done);
+  EXPECT_EQ(r.left.run.status, db::RunState::done);
   EXPECT_EQ(r.left.run.attempts, 1);
   EXPECT_EQ(r.left.metrics.at("y"), 42.0);
   EXPECT_EQ(r.kept_events, 1);
   ASSERT_FALSE(r.rest.empty());
   for (const auto& rec : r.rest) {
-    EXPECT_EQ(rec.run.status, db::RunStatus::done);
+    EXPECT_EQ(rec.run.status, db::RunState::done);
     EXPECT_EQ(rec.run.attempts, 1);
   }
 }
@@ -193,7 +193,7 @@ TEST(SchedulerFaults, AHalfWrittenOrMissingResultIsComputedAgain) {
   for (const std::string& text :
        {std::string(R"({"status": "ok", "metrics": {"y": 4)"), std::string()}) {
     const auto r = resume_after_death(text);
-    EXPECT_EQ(r.left.run.status, db::RunStatus::done) << text;
+    EXPECT_EQ(r.left.run.status, db::RunState::done) << text;
     EXPECT_EQ(r.left.run.attempts, 2) << text;
     EXPECT_EQ(r.kept_events, 0) << text;
     // Computed by a real worker: the closed form, not 4 or 42.

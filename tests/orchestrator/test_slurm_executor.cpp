@@ -709,7 +709,7 @@ TEST(SlurmExecutor, StopAndRestartAdoptsQueuedJobs) {
   for (const auto& r : plan.runs) {
     const auto rec = store.get_run(r.hash);
     ASSERT_TRUE(rec);
-    EXPECT_EQ(rec->run.status, db::RunStatus::done);
+    EXPECT_EQ(rec->run.status, db::RunState::done);
     EXPECT_EQ(rec->run.attempts, 1);
   }
 }
