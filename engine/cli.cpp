@@ -1,24 +1,20 @@
+// The engine's subcommands scene, sim and analyze, and what the subcommands share (the
+// --threads flag, the cancel handler). `worker` lives in engine/worker/worker_command.cpp.
 #include "engine/cli.hpp"
 
 #include <signal.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
-
-#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
-#include <fstream>
 #include <iostream>
-#include <sstream>
 
-#include "engine/fault_injection.hpp"
 #include "engine/lammps_data.hpp"
 #include "engine/scene.hpp"
 #include "engine/scenes/spreading.hpp"
 #include "engine/util/file_io.hpp"
+#include "engine/worker/protocol.hpp"
 
 namespace ss {
 
@@ -26,36 +22,6 @@ namespace {
 
 std::atomic<bool> g_cancel{false};
 extern "C" void on_terminate(int) { g_cancel.store(true); }
-
-void install_cancel_handler() {
-  struct sigaction sa {};
-  sa.sa_handler = on_terminate;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGTERM, &sa, nullptr);
-  sigaction(SIGINT, &sa, nullptr);
-}
-
-int exit_code_for(RunOutcome s) {
-  switch (s) {
-    case RunOutcome::Ok: return kExitOk;
-    case RunOutcome::Unstable: return kExitUnstable;
-    case RunOutcome::Cancelled: return kExitCancelled;
-    case RunOutcome::Failed: return kExitFailure;
-  }
-  return kExitFailure;
-}
-
-// `--threads N` of sim and worker: an integer in [1, 256], else a message naming the command.
-bool parse_threads(const char* cmd, const std::string& v, int& threads) {
-  char* end = nullptr;
-  const long t = std::strtol(v.c_str(), &end, 10);
-  if (v.empty() || !end || *end || t < 1 || t > 256) {
-    std::cerr << "spreadsense " << cmd << ": --threads must be an integer in [1, 256], got \"" << v << "\"\n";
-    return false;
-  }
-  threads = static_cast<int>(t);
-  return true;
-}
 
 void progress_bar(const RunProgress& p) {
   const int width = 30;
@@ -69,16 +35,42 @@ void progress_bar(const RunProgress& p) {
 
 }  // namespace
 
+const std::atomic<bool>* install_cancel_handler() {
+  struct sigaction sa {};
+  sa.sa_handler = on_terminate;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGTERM, &sa, nullptr);
+  sigaction(SIGINT, &sa, nullptr);
+  return &g_cancel;
+}
+
+// --threads N of sim and worker.
+bool parse_threads(const char* cmd, const std::string& v, int& threads) {
+  char* end = nullptr;
+  const long t = std::strtol(v.c_str(), &end, 10);
+  if (v.empty() || !end || *end || t < 1 || t > 256) {
+    std::cerr << "spreadsense " << cmd << ": --threads must be an integer in [1, 256], got \"" << v
+              << "\"\n";
+    return false;
+  }
+  threads = static_cast<int>(t);
+  return true;
+}
+
 int cmd_scene(const std::vector<std::string>& args) {
   const char* usage =
       "usage: spreadsense scene --preset NAME [--estimate]\n"
-      "       spreadsense scene --file SCENE.json --estimate   (particles, steps, time of a file)\n";
+      "       spreadsense scene --file SCENE.json --estimate   (particles, steps, time of a "
+      "file)\n";
   std::string preset, file;
   bool estimate = false;
   for (size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--preset" && i + 1 < args.size()) preset = args[++i];
-    else if (args[i] == "--file" && i + 1 < args.size()) file = args[++i];
-    else if (args[i] == "--estimate") estimate = true;
+    if (args[i] == "--preset" && i + 1 < args.size())
+      preset = args[++i];
+    else if (args[i] == "--file" && i + 1 < args.size())
+      file = args[++i];
+    else if (args[i] == "--estimate")
+      estimate = true;
     else {
       std::cerr << usage;
       return kExitInvalid;
@@ -91,8 +83,8 @@ int cmd_scene(const std::vector<std::string>& args) {
     return kExitInvalid;
   }
   try {
-    json j = file.empty() ? preset_scene(preset)
-                          : parse_json_text(read_text_file(file, "scene"), file);
+    json j =
+        file.empty() ? preset_scene(preset) : parse_json_text(read_text_file(file, "scene"), file);
     auto scene = parse_scene(j);  // a preset must always be a valid scene
     if (!estimate) {
       std::cout << j.dump(2) << "\n";
@@ -104,8 +96,10 @@ int cmd_scene(const std::vector<std::string>& args) {
       std::cerr << "spreadsense scene: no estimate for " << what << "\n";
       return kExitInvalid;
     }
-    if (file.empty()) e["preset"] = preset;
-    else e["file"] = file;
+    if (file.empty())
+      e["preset"] = preset;
+    else
+      e["file"] = file;
     std::cout << e.dump(2) << "\n";
     return kExitOk;
   } catch (const InputError& e) {
@@ -120,11 +114,14 @@ int cmd_sim(const std::vector<std::string>& args) {
   bool quiet = false;
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
-    if (a == "--out" && i + 1 < args.size()) out_dir = args[++i];
+    if (a == "--out" && i + 1 < args.size())
+      out_dir = args[++i];
     else if (a == "--threads" && i + 1 < args.size()) {
       if (!parse_threads("sim", args[++i], threads)) return kExitInvalid;
-    } else if (a == "--quiet") quiet = true;
-    else if (!a.empty() && a[0] != '-' && scene_path.empty()) scene_path = a;
+    } else if (a == "--quiet")
+      quiet = true;
+    else if (!a.empty() && a[0] != '-' && scene_path.empty())
+      scene_path = a;
     else {
       std::cerr << "usage: spreadsense sim SCENE.json --out DIR [--threads N] [--quiet]\n";
       return kExitInvalid;
@@ -146,17 +143,20 @@ int cmd_sim(const std::vector<std::string>& args) {
     RunOptions opts;
     opts.threads = threads;
     opts.out_dir = out_dir;
-    install_cancel_handler();
-    opts.cancel = &g_cancel;
+    opts.cancel = install_cancel_handler();
     const bool tty = !quiet && ::isatty(STDERR_FILENO);
     if (tty) opts.progress = progress_bar;
     Result res = scene->run(opts);
     if (tty) std::fprintf(stderr, "\n");
-    write_file_atomic(out_dir + "/result.json", res.to_json().dump(2) + "\n");
-    std::cout << json{{"status", run_outcome_name(res.status)}, {"reason", res.reason},
-                      {"metrics", res.metrics}, {"timings", res.timings}}.dump(2)
+    write_file_atomic(worker::attempt_file(out_dir, worker::kResultFile),
+                      res.to_json().dump(2) + "\n");
+    std::cout << json{{"status", run_outcome_name(res.status)},
+                      {"reason", res.reason},
+                      {"metrics", res.metrics},
+                      {"timings", res.timings}}
+                     .dump(2)
               << "\n";
-    return exit_code_for(res.status);
+    return worker::exit_code_for(res.status);
   } catch (const InputError& e) {
     std::cerr << "spreadsense sim: invalid input: " << e.what() << "\n";
     return kExitInvalid;
@@ -166,84 +166,15 @@ int cmd_sim(const std::vector<std::string>& args) {
   }
 }
 
-int cmd_worker(const std::vector<std::string>& args) {
-  std::string job, out_dir;
-  int threads = 1;
-  for (size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--job" && i + 1 < args.size()) job = args[++i];
-    else if (args[i] == "--out" && i + 1 < args.size()) out_dir = args[++i];
-    else if (args[i] == "--threads" && i + 1 < args.size()) {
-      if (!parse_threads("worker", args[++i], threads)) return kExitInvalid;
-    } else {
-      std::cerr << "usage: spreadsense worker --job FILE --out DIR [--threads N]\n";
-      return kExitInvalid;
-    }
-  }
-  if (job.empty() || out_dir.empty()) {
-    std::cerr << "usage: spreadsense worker --job FILE --out DIR [--threads N]\n";
-    return kExitInvalid;
-  }
-  install_cancel_handler();
-  std::unique_ptr<Scene> scene;
-  WorkerFault fault = WorkerFault::none;
-  try {
-    scene = parse_scene(parse_json_text(read_text_file(job, "job"), job));
-    fault = worker_fault_from_env(std::getenv("SPREADSENSE_FAULT"), out_dir);
-  } catch (const InputError& e) {
-    std::cout << json{{"event", "error"}, {"field", e.field()}, {"message", e.what()}}.dump() << std::endl;
-    std::cerr << "spreadsense worker: invalid job: " << e.what() << "\n";
-    return kExitInvalid;
-  }
-  try {
-    make_directories(out_dir);
-    RunOptions opts;
-    opts.threads = threads;
-    opts.out_dir = out_dir;
-    opts.cancel = &g_cancel;
-    opts.progress = [](const RunProgress& p) {
-      std::cout << json{{"event", "progress"},
-                        {"phase", p.phase},
-                        {"sim_time_s", p.sim_time_s},
-                        {"fraction", p.fraction},
-                        {"particle_steps_per_s", p.particle_steps_per_s},
-                        {"eta_s", p.eta_s}}
-                       .dump()
-                << std::endl;
-    };
-    std::cout << json{{"event", "start"}, {"pid", ::getpid()}}.dump() << std::endl;
-    if (fault != WorkerFault::none)
-      std::cerr << "spreadsense worker: SPREADSENSE_FAULT: injecting " << worker_fault_name(fault) << "\n";
-    if (fault == WorkerFault::hang) {
-      ::signal(SIGTERM, SIG_IGN);  // only SIGKILL ends it
-      for (;;) ::pause();
-    }
-    Result res = scene->run(opts);
-    if (g_cancel.load() && res.status == RunOutcome::Ok) {
-      res.status = RunOutcome::Cancelled;
-      res.reason = "cancelled by SIGTERM";
-    }
-    std::string text = res.to_json().dump(2) + "\n";
-    if (fault == WorkerFault::corrupt_result) text = std::string(1, '\0') + "\xff not a result {";
-    if (fault == WorkerFault::partial_result) text.resize(text.size() / 2);
-    write_file_atomic(out_dir + "/result.json", text);
-    std::cout << json{{"event", "done"}, {"status", run_outcome_name(res.status)}, {"reason", res.reason}}.dump()
-              << std::endl;
-    return exit_code_for(res.status);
-  } catch (const InputError& e) {
-    std::cerr << "spreadsense worker: invalid input: " << e.what() << "\n";
-    return kExitInvalid;
-  } catch (const std::exception& e) {
-    std::cerr << "spreadsense worker: failed: " << e.what() << "\n";
-    return kExitFailure;
-  }
-}
-
 int cmd_analyze(const std::vector<std::string>& args) {
   std::string state, scene_path, out_dir;
   for (size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--scene" && i + 1 < args.size()) scene_path = args[++i];
-    else if (args[i] == "--out" && i + 1 < args.size()) out_dir = args[++i];
-    else if (!args[i].empty() && args[i][0] != '-' && state.empty()) state = args[i];
+    if (args[i] == "--scene" && i + 1 < args.size())
+      scene_path = args[++i];
+    else if (args[i] == "--out" && i + 1 < args.size())
+      out_dir = args[++i];
+    else if (!args[i].empty() && args[i][0] != '-' && state.empty())
+      state = args[i];
     else {
       state.clear();
       break;
@@ -256,14 +187,19 @@ int cmd_analyze(const std::vector<std::string>& args) {
   try {
     auto scene = parse_scene(parse_json_text(read_text_file(scene_path, "scene"), scene_path));
     const auto* sp = dynamic_cast<const SpreadingScene*>(scene.get());
-    if (!sp) throw InputError("scene.kind", "analyze needs a \"spreading\" scene (its geometry defines the bed)");
+    if (!sp)
+      throw InputError("scene.kind",
+                       "analyze needs a \"spreading\" scene (its geometry defines the bed)");
     const LammpsSphereData d = read_lammps_data(state);
     std::vector<double> r(d.size());
     for (size_t i = 0; i < d.size(); ++i) r[i] = 0.5 * d.diameter[i];
-    json result = {{"status", "ok"}, {"reason", ""}, {"metrics", sp->analyze_state(d.x, d.y, d.z, r)},
-                   {"series", json::object()}, {"state", state}};
+    json result = {{"status", "ok"},
+                   {"reason", ""},
+                   {"metrics", sp->analyze_state(d.x, d.y, d.z, r)},
+                   {"series", json::object()},
+                   {"state", state}};
     make_directories(out_dir);
-    write_file_atomic(out_dir + "/result.json", result.dump(2) + "\n");
+    write_file_atomic(worker::attempt_file(out_dir, worker::kResultFile), result.dump(2) + "\n");
     json summary = result["metrics"];
     summary.erase("H_map_um"), summary.erase("phi_map");
     std::cout << summary.dump(2) << "\n";

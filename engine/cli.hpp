@@ -1,27 +1,27 @@
 #pragma once
-// Engine subcommands of the `spreadsense` binary.
+// The engine's subcommands of the `spreadsense` binary (scene, sim, worker, analyze) and the
+// pieces they share. Their exit statuses: engine/worker/exit_code.hpp.
+#include <atomic>
 #include <string>
 #include <vector>
 
-namespace ss {
+#include "engine/worker/exit_code.hpp"
 
-// Exit codes shared by every subcommand.
-// A cancelled run (SIGTERM) exits with kExitCancelled.
-enum ExitCode : int {
-  kExitOk = 0,
-  kExitFailure = 1,
-  kExitInvalid = 2,
-  kExitUnstable = 3,
-  kExitCancelled = 4
-};
+namespace ss {
 
 int cmd_scene(const std::vector<std::string>& args);
 int cmd_sim(const std::vector<std::string>& args);
-// `worker --job FILE --out DIR`: one resolved scene, progress as JSON lines on stdout,
-// DIR/result.json written atomically, SIGTERM stops at the next step boundary.
+// `worker --job FILE --out DIR`: one resolved scene for the orchestrator, speaking the worker
+// protocol (engine/worker/protocol.hpp); in engine/worker/worker_command.cpp.
 int cmd_worker(const std::vector<std::string>& args);
 // `analyze STATE --scene SCENE.json --out DIR`: bed metrics of a LAMMPS data file (from this
 // engine or any other DEM code) for a spreading scene's geometry; DIR/result.json.
 int cmd_analyze(const std::vector<std::string>& args);
+
+// --- shared by the subcommands
+// `--threads N`: an integer in [1, 256]; otherwise false, after a message naming the command.
+bool parse_threads(const char* cmd, const std::string& value, int& threads);
+// From now on SIGTERM and SIGINT set the returned flag, which a run polls at step boundaries.
+const std::atomic<bool>* install_cancel_handler();
 
 }  // namespace ss

@@ -12,14 +12,13 @@
 #include <chrono>
 #include <cstring>
 #include <fstream>
-#include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
 
 #include "engine/util/clock.hpp"
 #include "engine/util/file_io.hpp"
-#include "engine/util/hex.hpp"
+#include "engine/worker/protocol.hpp"
 
 namespace ss::campaign {
 
@@ -59,17 +58,17 @@ LocalExecutor::~LocalExecutor() {
 
 JobHandle LocalExecutor::submit(const Job& job) {
   // The hash names directories: only validated hex may reach a path or argv.
-  if (!is_lowercase_hex(job.run_hash))
+  if (!worker::is_valid_hash(job.run_hash))
     throw std::runtime_error("run hash '" + job.run_hash + "' is not lowercase hex");
-  const std::string job_dir = options_.work_dir + "/" + job.run_hash;
-  const std::string out_dir = job_dir + "/attempt-" + std::to_string(job.attempt);
+  const std::string out_dir = worker::attempt_dir(options_.work_dir, job.run_hash, job.attempt);
   make_directories(out_dir);
-  const std::string job_file = job_dir + "/job.json";
+  const std::string job_file = worker::job_file(options_.work_dir, job.run_hash);
   write_file_atomic(job_file, job.scene_json);
-  std::remove((out_dir + "/result.json").c_str());  // never read a previous run's result
+  // Never read a previous run's result.
+  std::remove(worker::attempt_file(out_dir, worker::kResultFile).c_str());
 
-  const int err_fd =
-      ::open((out_dir + "/stderr.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  const int err_fd = ::open(worker::attempt_file(out_dir, worker::kStderrLog).c_str(),
+                            O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (err_fd < 0)
     throw std::runtime_error("cannot open stderr.log: " + std::string(std::strerror(errno)));
   int fds[2];
@@ -78,14 +77,8 @@ JobHandle LocalExecutor::submit(const Job& job) {
     ::close(err_fd);
     throw std::runtime_error("pipe2: " + std::string(std::strerror(errno)));
   }
-  std::vector<std::string> args = {options_.worker_binary,
-                                   "worker",
-                                   "--job",
-                                   job_file,
-                                   "--out",
-                                   out_dir,
-                                   "--threads",
-                                   std::to_string(options_.threads_per_worker)};
+  std::vector<std::string> args =
+      worker::worker_command(options_.worker_binary, job_file, out_dir, options_.threads_per_worker);
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -146,22 +139,19 @@ JobHandle LocalExecutor::submit(const Job& job) {
 }
 
 std::string LocalExecutor::result_path(const Job& job) const {
-  if (!is_lowercase_hex(job.run_hash) || job.attempt < 1) return {};
-  return options_.work_dir + "/" + job.run_hash + "/attempt-" + std::to_string(job.attempt) +
-         "/result.json";
+  if (!worker::is_valid_hash(job.run_hash) || !worker::is_valid_attempt(job.attempt)) return {};
+  return worker::attempt_file(worker::attempt_dir(options_.work_dir, job.run_hash, job.attempt),
+                              worker::kResultFile);
 }
 
 void LocalExecutor::handle_line(Proc& p, const std::string& line) {
-  const auto j = nlohmann::json::parse(line, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) return;  // not ours to judge: the result file is
-  const std::string event = j.value("event", "");
-  if (event == "progress") {
-    p.progress.phase = j.value("phase", "");
-    p.progress.fraction = j.value("fraction", 0.0);
-    p.progress.eta_s = j.value("eta_s", -1.0);
+  const auto event = worker::parse_event_line(line);
+  if (!event) return;  // not ours to judge: the result file is
+  if (event->kind == worker::Event::Kind::progress) {
+    p.progress = {event->phase, event->fraction, event->eta_s};
     p.has_progress = true;
-  } else if (event == "error") {
-    p.error = j.value("message", "invalid job");
+  } else if (event->kind == worker::Event::Kind::error) {
+    p.error = event->message.empty() ? "invalid job" : event->message;
   }
 }
 
@@ -262,10 +252,12 @@ std::vector<FinishedJob> LocalExecutor::poll(double wait_s) {
       }
       f.timed_out = it->timed_out;
       f.cancelled = it->cancelled;
-      f.result_path = it->out_dir + "/result.json";
+      f.result_path = worker::attempt_file(it->out_dir, worker::kResultFile);
       f.error = it->error;
-      if (f.error.empty() && !(f.end == FinishedJob::End::exited && f.exit_code == 0))
-        f.error = text_tail(read_file_if_readable(it->out_dir + "/stderr.log").value_or(""), 600);
+      if (f.error.empty() && !(f.end == FinishedJob::End::exited && f.exit_code == kExitOk)) {
+        const auto log = read_file_if_readable(worker::attempt_file(it->out_dir, worker::kStderrLog));
+        f.error = text_tail(log.value_or(""), 600);
+      }
       f.wall_s = monotonic_seconds() - it->started;
       finished.push_back(std::move(f));
       it = procs_.erase(it);

@@ -12,7 +12,7 @@
 #include <sstream>
 
 #include "engine/util/clock.hpp"
-#include "engine/util/file_io.hpp"
+#include "engine/worker/protocol.hpp"
 
 namespace ss::campaign {
 
@@ -65,10 +65,16 @@ CampaignState campaign_state(db::Store& store, std::int64_t campaign_id) {
 
 db::RunResult result_from_json(const json& result, double fallback_wall_s) {
   db::RunResult r;
-  const std::string status = result.value("status", "failed");
-  r.status = status == "ok"         ? db::RunState::done
-             : status == "unstable" ? db::RunState::unstable
-                                    : db::RunState::failed;
+  switch (worker::result_outcome(result)) {
+    case RunOutcome::Ok:
+      r.status = db::RunState::done;
+      break;
+    case RunOutcome::Unstable:
+      r.status = db::RunState::unstable;
+      break;
+    default:
+      r.status = db::RunState::failed;
+  }
   r.reason = result.value("reason", "");
   if (const auto m = result.find("metrics"); m != result.end() && m->is_object()) {
     for (auto it = m->begin(); it != m->end(); ++it) {
@@ -105,7 +111,7 @@ Scheduler::Scheduler(db::Store& store, Executor& executor, SchedulerOptions opti
 bool Scheduler::keep_finished_result(std::int64_t campaign_id, const Job& job) {
   const std::string path = executor_.result_path(job);
   if (path.empty()) return false;
-  const auto result = read_json_object_file(path);
+  const auto result = worker::read_result(path);
   if (!result) return false;
   const db::RunResult r = result_from_json(*result, 0);
   if (r.status != db::RunState::done && r.status != db::RunState::unstable) return false;
@@ -215,10 +221,11 @@ void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
     return;
   }
   const std::string attempt = " (attempt " + std::to_string(f.attempt) + ")";
-  // A worker that finished before the stop reached it (exit 0 or 3, a valid result): its result
-  // stands. Queueing it again would compute the run a second time after a restart.
-  if (f.cancelled && f.end == FinishedJob::End::exited && (f.exit_code == 0 || f.exit_code == 3)) {
-    if (const auto result = read_json_object_file(f.result_path)) {
+  // A worker that finished before the stop reached it (ok or unstable, a valid result): its
+  // result stands. Queueing it again would compute the run a second time after a restart.
+  if (f.cancelled && f.end == FinishedJob::End::exited &&
+      worker::exit_code_has_result(f.exit_code)) {
+    if (const auto result = worker::read_result(f.result_path)) {
       db::RunResult r = result_from_json(*result, f.wall_s);
       if (r.status == db::RunState::done || r.status == db::RunState::unstable) {
         store_.record_result(f.run_hash, r);
@@ -253,13 +260,13 @@ void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
     retry(campaign_id, f.run_hash, "worker lost: " + f.error + attempt, options_.max_attempts);
     return;
   }
-  const auto result = read_json_object_file(f.result_path);
-  if (f.exit_code == 2) {
+  const auto result = worker::read_result(f.result_path);
+  if (f.exit_code == kExitInvalid) {
     // Invalid input does not get better with retries.
     retry(campaign_id, f.run_hash, "invalid job: " + f.error, 1);
     return;
   }
-  if (result && (f.exit_code == 0 || f.exit_code == 3)) {
+  if (result && worker::exit_code_has_result(f.exit_code)) {
     db::RunResult r = result_from_json(*result, f.wall_s);
     if (r.status == db::RunState::done || r.status == db::RunState::unstable) {
       store_.record_result(f.run_hash, r);

@@ -24,7 +24,7 @@
 
 #include "engine/util/clock.hpp"
 #include "engine/util/file_io.hpp"
-#include "engine/util/hex.hpp"
+#include "engine/worker/protocol.hpp"
 #include "engine/input_error.hpp"
 
 extern char** environ;
@@ -244,8 +244,27 @@ void validate(const SlurmExecutorOptions& o) {
     throw InputError("slurm timing", "intervals must be non-negative");
 }
 
-const std::string& slurm_task_script() {
-  static const std::string script = R"SH(#!/bin/bash
+namespace {
+
+// Slurm's own files in an attempt folder: the task's exit status (written by the task script)
+// and what a restarted orchestrator adopts the job by.
+constexpr std::string_view kStatusFile = "status.json";
+constexpr std::string_view kSlurmRecordFile = "slurm.json";
+
+std::string shell_quoted_words(const std::vector<std::string>& words) {
+  std::string line;
+  for (const auto& w : words) line += (line.empty() ? "\"" : " \"") + w + "\"";
+  return line;
+}
+
+// The script's paths, file names and checks come from the worker protocol's constants; what
+// it is run with arrives as its arguments and is used quoted.
+std::string build_task_script() {
+  const std::string out = worker::attempt_dir("$root", "$hash", "$attempt");
+  const std::string worker_line = shell_quoted_words(worker::worker_command(
+      "$worker", worker::job_file("$root", "$hash"), "$out", std::string_view("$threads")));
+  const std::string status = worker::attempt_file("$out", kStatusFile);
+  return R"SH(#!/bin/bash
 # A spreadsense array task, written by spreadsense. Constant text: every value arrives as an
 # argument and is used quoted. $1 batch dir (its manifest has one "HASH ATTEMPT" line per task),
 # $2 spreadsense binary, $3 threads, $4 shared dir.
@@ -254,15 +273,19 @@ batch="$1"; worker="$2"; threads="$3"; root="$4"
 task="${SLURM_ARRAY_TASK_ID:?spreadsense: not run as an array task}"
 line=$(sed -n "$((task + 1))p" "$batch/manifest")
 hash="${line%% *}"; attempt="${line##* }"
-if ! [[ "$hash" =~ ^[0-9a-f]{1,128}$ && "$attempt" =~ ^[0-9]{1,9}$ && "$threads" =~ ^[0-9]{1,3}$ ]]; then
+if ! [[ "$hash" =~ ^[0-9a-f]{1,)SH" + std::to_string(worker::kMaxHashLength) +
+         R"SH(}$ && "$attempt" =~ ^[0-9]{1,)SH" +
+         std::to_string(std::to_string(worker::kMaxAttempt).size()) +
+         R"SH(}$ && "$threads" =~ ^[0-9]{1,3}$ ]]; then
   echo "spreadsense: bad manifest line $((task + 1)) in $batch/manifest" >&2
   exit 2
 fi
-out="$root/$hash/attempt-$attempt"
+out=")SH" + out + R"SH("
 mkdir -p "$out" || exit 1
 started=$(date +%s.%N)
-"$worker" worker --job "$root/$hash/job.json" --out "$out" --threads "$threads" \
-  >"$out/stdout.log" 2>"$out/stderr.log" &
+)SH" + worker_line + R"SH( \
+  >")SH" + worker::attempt_file("$out", worker::kStdoutLog) + R"SH(" 2>")SH" +
+         worker::attempt_file("$out", worker::kStderrLog) + R"SH(" &
 pid=$!
 # scancel and the time limit send SIGTERM: pass it on and stay to write the status file.
 trap 'kill -TERM "$pid" 2>/dev/null' TERM INT
@@ -273,9 +296,15 @@ done
 ended=$(date +%s.%N)
 printf '{"exit_code":%d,"started_s":%s,"ended_s":%s,"slurm_job_id":%d,"array_job_id":%d,"array_task_id":%d}\n' \
   "$rc" "$started" "$ended" "${SLURM_JOB_ID:-0}" "${SLURM_ARRAY_JOB_ID:-0}" "$task" \
-  >"$out/status.json.tmp" && mv -f "$out/status.json.tmp" "$out/status.json"
+  >")SH" + status + R"SH(.tmp" && mv -f ")SH" + status + R"SH(.tmp" ")SH" + status + R"SH("
 exit "$rc"
 )SH";
+}
+
+}  // namespace
+
+const std::string& slurm_task_script() {
+  static const std::string script = build_task_script();
   return script;
 }
 
@@ -448,17 +477,16 @@ std::vector<std::string> SlurmExecutor::sbatch_args(const std::string& batch_dir
 }
 
 JobHandle SlurmExecutor::submit(const Job& job) {
-  if (!is_lowercase_hex(job.run_hash))
+  if (!worker::is_valid_hash(job.run_hash))
     throw std::runtime_error("run hash '" + job.run_hash + "' is not lowercase hex");
-  if (job.attempt < 1 || job.attempt > 999999999)
+  if (!worker::is_valid_attempt(job.attempt))
     throw std::runtime_error("attempt " + std::to_string(job.attempt) + " out of range");
-  const std::string job_dir = options_.shared_dir + "/" + job.run_hash;
-  const std::string out_dir = job_dir + "/attempt-" + std::to_string(job.attempt);
+  const std::string out_dir = worker::attempt_dir(options_.shared_dir, job.run_hash, job.attempt);
   make_directories(out_dir);
-  write_file_atomic(job_dir + "/job.json", job.scene_json);
+  write_file_atomic(worker::job_file(options_.shared_dir, job.run_hash), job.scene_json);
   // Never read a previous submission's files as this one's.
-  for (const char* f : {"result.json", "status.json", "slurm.json"})
-    std::remove((out_dir + "/" + f).c_str());
+  for (const std::string_view f : {worker::kResultFile, kStatusFile, kSlurmRecordFile})
+    std::remove(worker::attempt_file(out_dir, f).c_str());
 
   // Tickets: microseconds since the epoch, strictly increasing, so they stay unique across
   // orchestrator restarts.
@@ -521,7 +549,7 @@ void SlurmExecutor::flush_submissions() {
                          {"array_task_id", i},
                          {"batch_dir", batch_dir}};
     try {
-      write_file_atomic(t.out_dir + "/slurm.json", record.dump() + "\n");
+      write_file_atomic(worker::attempt_file(t.out_dir, kSlurmRecordFile), record.dump() + "\n");
     } catch (const std::exception&) {
       // Only adoption after a restart needs it; this orchestrator tracks the job in memory.
     }
@@ -544,10 +572,10 @@ FinishedJob SlurmExecutor::finish(const Task& t, const TaskEnd& e) const {
   f.handle = t.handle;
   f.run_hash = t.job.run_hash;
   f.attempt = t.job.attempt;
-  f.result_path = t.out_dir + "/result.json";
+  f.result_path = worker::attempt_file(t.out_dir, worker::kResultFile);
   TaskEnd end = e;
-  end.result_valid = read_json_object_file(f.result_path).has_value();
-  const auto status = read_json_object_file(t.out_dir + "/status.json");
+  end.result_valid = worker::read_result(f.result_path).has_value();
+  const auto status = read_json_object_file(worker::attempt_file(t.out_dir, kStatusFile));
   if (status && status->contains("exit_code") && (*status)["exit_code"].is_number_integer())
     end.status_exit_code = (*status)["exit_code"].get<int>();
   apply_task_end(end, f);
@@ -558,16 +586,16 @@ FinishedJob SlurmExecutor::finish(const Task& t, const TaskEnd& e) const {
   if (!f.error.empty() && !t.array_job.empty()) f.error += " (Slurm job " + slurm_id(t) + ")";
   // The worker's own last words, as the local executor reports them.
   if (f.end == FinishedJob::End::exited && f.exit_code != 0) {
-    for (const auto& line : [&] {
-           std::vector<std::string> lines;
-           std::istringstream in(read_file_if_readable(t.out_dir + "/stdout.log").value_or(""));
-           for (std::string l; std::getline(in, l);) lines.push_back(l);
-           return lines;
-         }()) {
-      const auto j = json::parse(line, nullptr, false);
-      if (j.is_object() && j.value("event", "") == "error") f.error = j.value("message", "");
+    std::istringstream out(
+        read_file_if_readable(worker::attempt_file(t.out_dir, worker::kStdoutLog)).value_or(""));
+    for (std::string line; std::getline(out, line);) {
+      const auto event = worker::parse_event_line(line);
+      if (event && event->kind == worker::Event::Kind::error) f.error = event->message;
     }
-    if (f.error.empty()) f.error = text_tail(read_file_if_readable(t.out_dir + "/stderr.log").value_or(""), 600);
+    if (f.error.empty()) {
+      const auto log = read_file_if_readable(worker::attempt_file(t.out_dir, worker::kStderrLog));
+      f.error = text_tail(log.value_or(""), 600);
+    }
   }
   return f;
 }
@@ -646,7 +674,7 @@ void SlurmExecutor::refresh(std::vector<FinishedJob>& finished) {
         // Slurm unreachable: wait.
       } else {
         // 3. The status file: Slurm no longer knows the task.
-        if (read_json_object_file(t.out_dir + "/status.json")) {
+        if (read_json_object_file(worker::attempt_file(t.out_dir, kStatusFile))) {
           end = TaskEnd{};
         } else if (t.cancel_sent) {
           // Cancelled while pending: it never ran, and Slurm drops such tasks at once.
@@ -659,7 +687,7 @@ void SlurmExecutor::refresh(std::vector<FinishedJob>& finished) {
             f.handle = t.handle;
             f.run_hash = t.job.run_hash;
             f.attempt = t.job.attempt;
-            f.result_path = t.out_dir + "/result.json";
+            f.result_path = worker::attempt_file(t.out_dir, worker::kResultFile);
             f.end = FinishedJob::End::lost;
             f.cancelled = t.cancel_requested;
             f.error = "Slurm no longer knows job " + id + " and it left no status file";
@@ -693,7 +721,7 @@ std::vector<FinishedJob> SlurmExecutor::poll(double wait_s) {
       f.handle = t.handle;
       f.run_hash = t.job.run_hash;
       f.attempt = t.job.attempt;
-      f.result_path = t.out_dir + "/result.json";
+      f.result_path = worker::attempt_file(t.out_dir, worker::kResultFile);
       f.end = t.submit_error ? FinishedJob::End::lost : FinishedJob::End::signalled;
       f.signal = t.submit_error ? 0 : SIGTERM;
       f.cancelled = t.cancel_requested;
@@ -729,7 +757,8 @@ std::optional<JobProgress> SlurmExecutor::progress(const JobHandle& handle) cons
   const auto it = tasks_.find(handle.id);
   if (it == tasks_.end()) return std::nullopt;
   // The last progress line of the worker's stdout, which the task writes to the shared dir.
-  std::ifstream f(it->second.out_dir + "/stdout.log", std::ios::binary | std::ios::ate);
+  std::ifstream f(worker::attempt_file(it->second.out_dir, worker::kStdoutLog),
+                  std::ios::binary | std::ios::ate);
   if (!f) return std::nullopt;
   const std::streamoff size = f.tellg();
   const std::streamoff from = std::max<std::streamoff>(0, size - 4096);
@@ -739,18 +768,17 @@ std::optional<JobProgress> SlurmExecutor::progress(const JobHandle& handle) cons
   std::optional<JobProgress> p;
   std::istringstream in(text);
   for (std::string line; std::getline(in, line);) {
-    const auto j = json::parse(line, nullptr, false);
-    if (!j.is_object() || j.value("event", "") != "progress") continue;
-    p = JobProgress{j.value("phase", ""), j.value("fraction", 0.0), j.value("eta_s", -1.0)};
+    const auto event = worker::parse_event_line(line);
+    if (event && event->kind == worker::Event::Kind::progress)
+      p = JobProgress{event->phase, event->fraction, event->eta_s};
   }
   return p;
 }
 
 bool SlurmExecutor::adopt(const Job& job, const JobHandle& handle) {
-  if (!is_lowercase_hex(job.run_hash) || job.attempt < 1) return false;
-  const std::string out_dir =
-      options_.shared_dir + "/" + job.run_hash + "/attempt-" + std::to_string(job.attempt);
-  const auto record = read_json_object_file(out_dir + "/slurm.json");
+  if (!worker::is_valid_hash(job.run_hash) || !worker::is_valid_attempt(job.attempt)) return false;
+  const std::string out_dir = worker::attempt_dir(options_.shared_dir, job.run_hash, job.attempt);
+  const auto record = read_json_object_file(worker::attempt_file(out_dir, kSlurmRecordFile));
   // No record: the previous orchestrator died before sbatch accepted the job.
   if (!record || !(*record)["handle"].is_number_integer() ||
       (*record)["handle"].get<std::int64_t>() != handle.id ||
@@ -767,7 +795,7 @@ bool SlurmExecutor::adopt(const Job& job, const JobHandle& handle) {
   t.submitted = monotonic_seconds();
   // Still known to Slurm, or finished with a status file: ours to report. Otherwise it is gone
   // (finished long ago without a trace, or never ran) and the run must be queued again.
-  if (!read_json_object_file(out_dir + "/status.json")) {
+  if (!read_json_object_file(worker::attempt_file(out_dir, kStatusFile))) {
     const auto s = run_tool({tool("scontrol"), "--oneliner", "show", "job", slurm_id(t)},
                             options_.tool_timeout_s);
     if (says_invalid_job(s)) return false;
