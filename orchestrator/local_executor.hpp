@@ -1,7 +1,8 @@
 #pragma once
 // A pool of `spreadsense worker` processes on this machine (after Ninja's subprocess-posix.cc):
-// fork/execv, never a shell; progress read from each worker's stdout pipe; timeouts and
-// cancellation by SIGTERM, then SIGKILL after a grace period. Workers die with the orchestrator
+// started by the shared process layer (engine/util/subprocess.hpp: vfork/execv, never a shell);
+// the worker protocol's events read from each worker's stdout pipe; timeouts and cancellation by
+// SIGTERM, then SIGKILL after a grace period. Workers die with the orchestrator
 // (PR_SET_PDEATHSIG), so a restarted orchestrator never races an orphan for a run.
 #include <sys/types.h>
 
@@ -57,6 +58,9 @@ class LocalExecutor : public Executor {
     std::string error;  // from an {"event":"error"} line
   };
   void read_output(Proc& p);
+  // Waits until a worker writes, the next deadline or `until`, whichever comes first.
+  void wait_for_output(double until);
+  FinishedJob finished_job(Proc& p, int wait_status);
   void handle_line(Proc& p, const std::string& line);
   void stop(Proc& p, double now);
   void enforce_deadlines(double now);

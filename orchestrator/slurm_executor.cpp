@@ -1,11 +1,7 @@
 #include "orchestrator/slurm_executor.hpp"
 
-#include <fcntl.h>
-#include <poll.h>
 #include <signal.h>
-#include <spawn.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -24,10 +20,9 @@
 
 #include "engine/util/clock.hpp"
 #include "engine/util/file_io.hpp"
+#include "engine/util/subprocess.hpp"
 #include "engine/worker/protocol.hpp"
 #include "engine/input_error.hpp"
-
-extern char** environ;
 
 namespace ss::campaign {
 
@@ -49,107 +44,9 @@ void check_path(const std::string& flag, const std::string& path) {
       throw InputError(flag, "must not contain control characters or '%', got \"" + path + "\"");
 }
 
-struct ToolResult {
-  int rc = -1;  // exit status; -1 when it could not start, was killed or timed out
-  std::string out, err;
-};
-
-// Runs a Slurm command line without a shell: posix_spawn, argv, stdin from /dev/null.
-ToolResult run_tool(const std::vector<std::string>& args, double timeout_s) {
-  ToolResult r;
-  int out_pipe[2], err_pipe[2];
-  if (::pipe2(out_pipe, O_CLOEXEC) != 0) {
-    r.err = std::string("pipe2: ") + std::strerror(errno);
-    return r;
-  }
-  if (::pipe2(err_pipe, O_CLOEXEC) != 0) {
-    ::close(out_pipe[0]);
-    ::close(out_pipe[1]);
-    r.err = std::string("pipe2: ") + std::strerror(errno);
-    return r;
-  }
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_adddup2(&actions, out_pipe[1], STDOUT_FILENO);
-  posix_spawn_file_actions_adddup2(&actions, err_pipe[1], STDERR_FILENO);
-  posix_spawnattr_t attr;
-  posix_spawnattr_init(&attr);
-  sigset_t none, all;
-  sigemptyset(&none);
-  sigfillset(&all);
-  posix_spawnattr_setsigmask(&attr, &none);
-  sigset_t defaults;  // the orchestrator's handlers and SIGPIPE blocks are not the tool's
-  sigemptyset(&defaults);
-  for (int s : {SIGPIPE, SIGTERM, SIGINT, SIGHUP}) sigaddset(&defaults, s);
-  posix_spawnattr_setsigdefault(&attr, &defaults);
-  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
-  std::vector<std::string> copy = args;
-  std::vector<char*> argv;
-  for (auto& a : copy) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = -1;
-  const int rc = ::posix_spawn(&pid, argv[0], &actions, &attr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  posix_spawnattr_destroy(&attr);
-  ::close(out_pipe[1]);
-  ::close(err_pipe[1]);
-  if (rc != 0) {
-    ::close(out_pipe[0]);
-    ::close(err_pipe[0]);
-    r.err = "cannot run " + args[0] + ": " + std::strerror(rc);
-    return r;
-  }
-  const double until = monotonic_seconds() + timeout_s;
-  int fds[2] = {out_pipe[0], err_pipe[0]};
-  std::string* sinks[2] = {&r.out, &r.err};
-  bool timed_out = false;
-  while (fds[0] >= 0 || fds[1] >= 0) {
-    pollfd p[2];
-    nfds_t n = 0;
-    int which[2];
-    for (int i = 0; i < 2; ++i)
-      if (fds[i] >= 0) {
-        p[n] = {fds[i], POLLIN, 0};
-        which[n++] = i;
-      }
-    const double left = until - monotonic_seconds();
-    if (left <= 0) {
-      timed_out = true;
-      break;
-    }
-    if (::poll(p, n, static_cast<int>(std::ceil(left * 1000))) < 0 && errno != EINTR) break;
-    for (nfds_t k = 0; k < n; ++k) {
-      if (!(p[k].revents & (POLLIN | POLLHUP | POLLERR))) continue;
-      char buf[4096];
-      const ssize_t got = ::read(p[k].fd, buf, sizeof buf);
-      if (got > 0) {
-        if (sinks[which[k]]->size() < (4 << 20)) sinks[which[k]]->append(buf, std::size_t(got));
-      } else if (got == 0 || (errno != EINTR && errno != EAGAIN)) {
-        ::close(fds[which[k]]);
-        fds[which[k]] = -1;
-      }
-    }
-  }
-  for (int fd : fds)
-    if (fd >= 0) ::close(fd);
-  if (timed_out) ::kill(pid, SIGKILL);
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
-  if (timed_out) {
-    r.err = args[0] + " did not answer within " + std::to_string(int(timeout_s)) + " s";
-  } else if (WIFEXITED(status)) {
-    r.rc = WEXITSTATUS(status);
-  } else {
-    r.err += args[0] + " killed by signal " + std::to_string(WTERMSIG(status));
-  }
-  return r;
-}
-
 // Slurm's answer for a job id it no longer (or never) knew: "Invalid job id specified", or, for
 // a task of an array whose pending rest was cancelled, "Job 12_5 not found".
-bool says_invalid_job(const ToolResult& r) {
+bool says_invalid_job(const CommandResult& r) {
   if (r.rc <= 0) return false;
   std::string text = r.err + r.out;
   std::transform(text.begin(), text.end(), text.begin(),
@@ -525,7 +422,7 @@ void SlurmExecutor::flush_submissions() {
   std::string array_job;
   if (error.empty()) {
     const auto r =
-        run_tool(sbatch_args(batch_dir, batch.size(), timeout_s), options_.tool_timeout_s);
+        run_command(sbatch_args(batch_dir, batch.size(), timeout_s), options_.tool_timeout_s);
     // --parsable prints "JOBID" or "JOBID;CLUSTER".
     const std::string id = r.out.substr(0, r.out.find_first_of(";\r\n"));
     if (r.rc == 0 && is_digits(id)) {
@@ -564,7 +461,7 @@ void SlurmExecutor::flush_cancels() {
       t.cancel_sent = true;
     }
   }
-  if (args.size() > 1) run_tool(args, options_.tool_timeout_s);
+  if (args.size() > 1) run_command(args, options_.tool_timeout_s);
 }
 
 FinishedJob SlurmExecutor::finish(const Task& t, const TaskEnd& e) const {
@@ -610,7 +507,7 @@ void SlurmExecutor::refresh(std::vector<FinishedJob>& finished) {
   std::string list;
   for (const auto& a : arrays) list += (list.empty() ? "" : ",") + a;
   const auto q =
-      run_tool({tool("squeue"), "--noheader", "--array", "--jobs=" + list, "--format=%F|%K|%T"},
+      run_command({tool("squeue"), "--noheader", "--array", "--jobs=" + list, "--format=%F|%K|%T"},
                options_.tool_timeout_s);
   if (q.rc != 0 && !says_invalid_job(q)) return;  // Slurm unreachable: conclude nothing
   std::map<std::string, SlurmState> queued;       // "ARRAY_TASK"
@@ -640,7 +537,7 @@ void SlurmExecutor::refresh(std::vector<FinishedJob>& finished) {
     } else {
       // 2. scontrol: a task that left the queue is remembered for MinJobAge (300 s default).
       const auto s =
-          run_tool({tool("scontrol"), "--oneliner", "show", "job", id}, options_.tool_timeout_s);
+          run_command({tool("scontrol"), "--oneliner", "show", "job", id}, options_.tool_timeout_s);
       std::optional<std::map<std::string, std::string>> fields;
       if (s.rc == 0) {
         std::istringstream records(s.out);
@@ -796,7 +693,7 @@ bool SlurmExecutor::adopt(const Job& job, const JobHandle& handle) {
   // Still known to Slurm, or finished with a status file: ours to report. Otherwise it is gone
   // (finished long ago without a trace, or never ran) and the run must be queued again.
   if (!read_json_object_file(worker::attempt_file(out_dir, kStatusFile))) {
-    const auto s = run_tool({tool("scontrol"), "--oneliner", "show", "job", slurm_id(t)},
+    const auto s = run_command({tool("scontrol"), "--oneliner", "show", "job", slurm_id(t)},
                             options_.tool_timeout_s);
     if (says_invalid_job(s)) return false;
   }
