@@ -49,7 +49,8 @@ LocalExecutor::~LocalExecutor() {
       }
     }
     enforce_deadlines(monotonic_seconds());
-    if (monotonic_seconds() > give_up) break;  // SIGKILLed children are reaped by init after we exit
+    if (monotonic_seconds() > give_up)
+      break;  // SIGKILLed children are reaped by init after we exit
     if (!procs_.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   for (auto& p : procs_)
@@ -68,8 +69,8 @@ JobHandle LocalExecutor::submit(const Job& job) {
   std::remove(worker::attempt_file(out_dir, worker::kResultFile).c_str());
 
   SpawnOptions spawn_options;
-  spawn_options.argv =
-      worker::worker_command(options_.worker_binary, job_file, out_dir, options_.threads_per_worker);
+  spawn_options.argv = worker::worker_command(options_.worker_binary, job_file, out_dir,
+                                              options_.threads_per_worker);
   spawn_options.out = ChildStream::piped();  // the protocol's events
   spawn_options.err = ChildStream::to_file(worker::attempt_file(out_dir, worker::kStderrLog));
   spawn_options.die_with_parent = true;

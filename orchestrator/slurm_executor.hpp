@@ -7,7 +7,8 @@
 //
 // Nothing the user typed reaches a shell: the batch script is a constant; the paths and numbers
 // it needs arrive as its arguments (sbatch passes argv through) and are validated first; sbatch,
-// squeue, scontrol and scancel are started with posix_spawn and argument vectors.
+// squeue, scontrol and scancel are started through the shared process layer
+// (engine/util/subprocess.hpp) with argument vectors.
 //
 // Jobs outlive the orchestrator. A handle is a ticket that the job's attempt directory records
 // next to its Slurm job id (slurm.json), so a restarted orchestrator adopts a queued or running
@@ -15,10 +16,13 @@
 #include <cstdint>
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "orchestrator/executor.hpp"
+#include "orchestrator/slurm_state.hpp"
 
 namespace ss::campaign {
 
@@ -48,43 +52,10 @@ void validate(const SlurmExecutorOptions& options);
 // (holding `manifest`, one "HASH ATTEMPT" line per task), $2 the worker binary, $3 threads,
 // $4 the shared directory.
 const std::string& slurm_task_script();
-
-// Slurm job states, as squeue %T and scontrol JobState print them.
-enum class SlurmState {
-  pending,
-  running,
-  completing,
-  suspended,  // not over yet
-  completed,
-  failed,
-  timeout,
-  node_fail,
-  out_of_memory,
-  preempted,
-  cancelled,
-  boot_fail,
-  deadline,
-  special_exit,
-  revoked,
-  unknown
-};
-SlurmState parse_slurm_state(const std::string& text);  // "CANCELLED by 0" reads as cancelled
-bool is_final(SlurmState state);
-
-// What a finished task says, from Slurm and its status file.
-struct TaskEnd {
-  SlurmState state = SlurmState::unknown;
-  std::optional<int> status_exit_code;  // from status.json
-  std::optional<int> slurm_exit_code;   // scontrol ExitCode=A:S, the A
-  int slurm_signal = 0;                 // the S
-  bool cancel_requested = false;        // cancel() asked for it
-  bool result_valid = false;            // result.json holds a JSON object
-};
-// Fills end, exit_code, signal, timed_out, cancelled and error of `f`, so the scheduler's retry
-// policy applies: timeouts and deadlines are timeouts, node failures, preemption, boot
-// failures and running out of memory are lost workers (retried), a completed task without a
-// valid result.json is a failure, and a cancellation spreadsense asked for is a cancellation.
-void apply_task_end(const TaskEnd& end, FinishedJob& f);
+// Slurm's own files in an attempt folder: the task's exit status (written by the task script)
+// and what a restarted orchestrator adopts the job by.
+inline constexpr std::string_view kSlurmStatusFile = "status.json";
+inline constexpr std::string_view kSlurmRecordFile = "slurm.json";
 
 class SlurmExecutor : public Executor {
  public:
@@ -122,7 +93,17 @@ class SlurmExecutor : public Executor {
   std::string slurm_id(const Task& t) const { return t.array_job + "_" + std::to_string(t.index); }
   void flush_submissions();
   void flush_cancels();
+  // What Slurm said about a task that is not in squeue's list.
+  struct ScontrolAnswer {
+    enum class Says { ended, not_over, unreachable, forgot } says = Says::forgot;
+    TaskEnd end;  // for ended
+  };
   void refresh(std::vector<FinishedJob>& finished);
+  std::optional<std::map<std::string, SlurmState>> queued_tasks(
+      const std::set<std::string>& arrays) const;  // by "ARRAY_TASK"; nullopt: unreachable
+  ScontrolAnswer ask_scontrol(const Task& t) const;
+  std::optional<TaskEnd> end_from_status_file(Task& t, double now) const;
+  FinishedJob finished_job(const Task& t) const;  // handle, hash, attempt and result path
   FinishedJob finish(const Task& t, const TaskEnd& end) const;
 
   SlurmExecutorOptions options_;

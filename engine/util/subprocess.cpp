@@ -81,8 +81,8 @@ void open_stream(const ChildStream& s, int flags, int& child_end, int* parent_en
 
 // What the child does between vfork and execv: system calls only, on values prepared by the
 // parent. Never returns.
-[[noreturn]] void run_child(const Fds& fds, char* const* argv, pid_t parent, bool die_with_parent,
-                            int nice_by) {
+[[noreturn]] void run_child(const Fds& fds, const std::vector<char*>& argv, pid_t parent,
+                            bool die_with_parent, int nice_by) {
   if (fds.in >= 0) ::dup2(fds.in, STDIN_FILENO);
   if (fds.out >= 0) ::dup2(fds.out, STDOUT_FILENO);
   if (fds.err >= 0) ::dup2(fds.err, STDERR_FILENO);
@@ -108,7 +108,7 @@ void open_stream(const ChildStream& s, int flags, int& child_end, int* parent_en
   sigset_t none;
   sigemptyset(&none);
   ::sigprocmask(SIG_SETMASK, &none, nullptr);
-  ::execv(argv[0], argv);
+  ::execv(argv[0], argv.data());
   const int e = errno;
   (void)!::write(fds.exec_error_write, &e, sizeof e);
   ::_exit(127);
@@ -140,7 +140,7 @@ Child spawn(const SpawnOptions& options) {
   sigfillset(&all);
   ::pthread_sigmask(SIG_SETMASK, &all, &saved);
   const pid_t pid = ::vfork();
-  if (pid == 0) run_child(fds, argv.data(), parent, options.die_with_parent, options.nice);
+  if (pid == 0) run_child(fds, argv, parent, options.die_with_parent, options.nice);
   const int vfork_errno = errno;
   ::pthread_sigmask(SIG_SETMASK, &saved, nullptr);
   if (pid < 0) throw std::runtime_error(errno_text("vfork", vfork_errno));
