@@ -18,6 +18,7 @@
 #include "api/server.hpp"
 #include "db/store.hpp"
 #include "engine/cli.hpp"
+#include "engine/util/parse_int.hpp"
 #include "orchestrator/cli_util.hpp"
 #include "orchestrator/executor_factory.hpp"
 
@@ -146,7 +147,7 @@ int cmd_serve(const std::vector<std::string>& args) {
     } else if (s == "--db" && has_value) {
       o.db = args[++i];
     } else if (s == "--port" && has_value) {
-      const auto n = cli::parse_int(args[++i], 0, 65535);
+      const auto n = parse_int(args[++i], 0, 65535);
       if (!n) return bad("--port must be an integer in [0, 65535], got \"" + args[i] + "\"");
       o.port = static_cast<int>(*n);
     } else if (s == "--bind" && has_value) {

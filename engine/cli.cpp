@@ -14,6 +14,7 @@
 #include "engine/scene.hpp"
 #include "engine/scenes/spreading.hpp"
 #include "engine/util/file_io.hpp"
+#include "engine/util/parse_int.hpp"
 #include "engine/worker/protocol.hpp"
 
 namespace ss {
@@ -46,17 +47,15 @@ const std::atomic<bool>* install_cancel_handler() {
 
 // --threads N of sim and worker.
 bool parse_threads(const char* cmd, const std::string& v, int& threads) {
-  char* end = nullptr;
-  const long t = std::strtol(v.c_str(), &end, 10);
-  if (v.empty() || !end || *end || t < 1 || t > 256) {
-    std::cerr << "spreadsense " << cmd << ": --threads must be an integer in [1, 256], got \"" << v
-              << "\"\n";
+  const auto t = parse_int(v, 1, 256);
+  if (!t) {
+    std::cerr << "spreadsense " << cmd << ": --threads must be an integer in [1, 256], got \""
+              << v << "\"\n";
     return false;
   }
-  threads = static_cast<int>(t);
+  threads = static_cast<int>(*t);
   return true;
 }
-
 int cmd_scene(const std::vector<std::string>& args) {
   const char* usage =
       "usage: spreadsense scene --preset NAME [--estimate]\n"

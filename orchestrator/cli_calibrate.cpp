@@ -15,6 +15,7 @@
 
 #include "engine/cli.hpp"
 #include "engine/util/file_io.hpp"
+#include "engine/util/parse_int.hpp"
 #include "orchestrator/calibrate.hpp"
 #include "orchestrator/cli_util.hpp"
 
@@ -207,13 +208,13 @@ int cmd_calibrate(const std::vector<std::string>& args) {
     } else if (s == "--json") {
       json_out = true;
     } else if (s == "--workers" && i + 1 < args.size() && !showing) {
-      const auto n = cli::parse_int(args[++i], 1, 1024);
+      const auto n = parse_int(args[++i], 1, 1024);
       if (!n) return bad("--workers must be an integer in [1, 1024], got \"" + args[i] + "\"");
       workers = static_cast<std::size_t>(*n);
     } else if (!s.empty() && s[0] != '-' && !showing && file.empty()) {
       file = s;
     } else if (!s.empty() && s[0] != '-' && showing && !id) {
-      const auto n = cli::parse_int(s, 1, LLONG_MAX);
+      const auto n = parse_int(s, 1, LLONG_MAX);
       if (!n) return bad("calibration ID must be a positive integer, got \"" + s + "\"");
       id = *n;
     } else {

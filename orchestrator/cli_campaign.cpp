@@ -11,6 +11,7 @@
 
 #include "engine/cli.hpp"
 #include "engine/util/file_io.hpp"
+#include "engine/util/parse_int.hpp"
 #include "orchestrator/campaign_plan.hpp"
 #include "orchestrator/cli_util.hpp"
 #include "orchestrator/executor_factory.hpp"
@@ -216,7 +217,7 @@ int cmd_campaign(const std::vector<std::string>& args) {
     } else if (!s.empty() && s[0] != '-' && a.sub == "run" && a.file.empty()) {
       a.file = s;
     } else if (!s.empty() && s[0] != '-' && a.sub != "run" && !a.id) {
-      const auto n = cli::parse_int(s, 1, LLONG_MAX);
+      const auto n = parse_int(s, 1, LLONG_MAX);
       if (!n) return bad("campaign ID must be a positive integer, got \"" + s + "\"");
       a.id = *n;
     } else {

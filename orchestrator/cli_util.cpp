@@ -13,14 +13,6 @@
 
 namespace ss::cli {
 
-std::optional<long long> parse_int(const std::string& s, long long lo, long long hi) {
-  char* end = nullptr;
-  errno = 0;
-  const long long v = std::strtoll(s.c_str(), &end, 10);
-  if (s.empty() || !end || *end || errno != 0 || v < lo || v > hi) return std::nullopt;
-  return v;
-}
-
 std::string self_binary() {
   char buf[PATH_MAX];
   const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);

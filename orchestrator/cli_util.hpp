@@ -5,9 +5,6 @@
 
 namespace ss::cli {
 
-// A base-10 integer in [lo, hi], or nullopt.
-std::optional<long long> parse_int(const std::string& s, long long lo, long long hi);
-
 // The running binary, which local workers re-execute as `spreadsense worker`.
 std::string self_binary();
 

@@ -4,7 +4,7 @@
 #include <filesystem>
 
 #include "engine/input_error.hpp"
-#include "orchestrator/cli_util.hpp"
+#include "engine/util/parse_int.hpp"
 #include "orchestrator/local_executor.hpp"
 
 namespace ss::campaign {
@@ -38,7 +38,7 @@ bool parse_executor_flag(const std::vector<std::string>& args, std::size_t& i,
   if (i + 1 >= args.size()) throw InputError(flag, "needs a value");
   const std::string value = args[++i];
   const auto integer = [&](long long lo, long long hi) {
-    const auto n = cli::parse_int(value, lo, hi);
+    const auto n = parse_int(value, lo, hi);
     if (!n)
       throw InputError(flag, "must be an integer in [" + std::to_string(lo) + ", " +
                                  std::to_string(hi) + "], got \"" + value + "\"");
