@@ -118,28 +118,51 @@ struct Options {
   bool demo = false;
 };
 
+// Submits each demo campaign through the API, as a client would; one that is in the store
+// already is left as it is.
+void submit_demo_campaigns(api::Api& api, const std::string& token) {
+  for (const auto& spec : demo_campaigns()) {
+    api::Request req;
+    req.method = "POST";
+    req.path = req.raw_target = "/api/campaigns";
+    req.headers["content-type"] = "application/json";
+    if (!token.empty()) req.headers["authorization"] = "Bearer " + token;
+    req.body = spec.dump();
+    const auto res = api.handle(req);
+    const auto body = json::parse(res.body, nullptr, false);
+    if (res.status == 201 || res.status == 200) {
+      std::cerr << "spreadsense serve: demo campaign " << body.value("id", 0) << " \""
+                << spec["name"].get<std::string>() << "\" "
+                << (res.status == 201 ? "submitted" : "already in the store") << "\n";
+    } else {
+      std::cerr << "spreadsense serve: demo campaign \"" << spec["name"].get<std::string>()
+                << "\" refused: " << res.body << "\n";
+    }
+  }
+}
+
 bool printable_token(const std::string& t) {
   for (unsigned char c : t)
     if (c <= 0x20 || c >= 0x7f) return false;
   return true;
 }
 
-}  // namespace
+int refuse(const std::string& why) {
+  std::cerr << "spreadsense serve: " << why << "\n" << usage();
+  return kExitInvalid;
+}
 
-int cmd_serve(const std::vector<std::string>& args) {
-  Options o;
+// Reads the flags into `o` and checks them; an exit status when serve must stop there (--help,
+// or a refusal already explained on stderr).
+std::optional<int> read_options(const std::vector<std::string>& args, Options& o) {
   if (const char* env = std::getenv("SPREADSENSE_TOKEN")) o.token = env;
-  auto bad = [](const std::string& why) {
-    std::cerr << "spreadsense serve: " << why << "\n" << usage();
-    return kExitInvalid;
-  };
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& s = args[i];
     const bool has_value = i + 1 < args.size();
     try {
       if (campaign::parse_executor_flag(args, i, o.executor)) continue;
     } catch (const InputError& e) {
-      return bad(e.what());
+      return refuse(e.what());
     }
     if (s == "--help" || s == "-h") {
       std::cout << usage();
@@ -148,7 +171,7 @@ int cmd_serve(const std::vector<std::string>& args) {
       o.db = args[++i];
     } else if (s == "--port" && has_value) {
       const auto n = parse_int(args[++i], 0, 65535);
-      if (!n) return bad("--port must be an integer in [0, 65535], got \"" + args[i] + "\"");
+      if (!n) return refuse("--port must be an integer in [0, 65535], got \"" + args[i] + "\"");
       o.port = static_cast<int>(*n);
     } else if (s == "--bind" && has_value) {
       o.bind = args[++i];
@@ -159,18 +182,18 @@ int cmd_serve(const std::vector<std::string>& args) {
     } else if (s == "--demo") {
       o.demo = true;
     } else {
-      return bad("unexpected argument \"" + s + "\"");
+      return refuse("unexpected argument \"" + s + "\"");
     }
   }
-  if (o.db.empty()) return bad("--db must not be empty");
+  if (o.db.empty()) return refuse("--db must not be empty");
   try {
     campaign::finish_executor_settings(o.executor, o.db, cli::self_binary());
   } catch (const InputError& e) {
-    return bad(e.what());
+    return refuse(e.what());
   }
   if (!o.token.empty() &&
       (o.token.size() < 16 || o.token.size() > 4096 || !printable_token(o.token)))
-    return bad("the token must be 16 to 4096 printable characters without spaces");
+    return refuse("the token must be 16 to 4096 printable characters without spaces");
   if (!api::is_loopback(o.bind) && o.token.empty()) {
     std::cerr << "spreadsense serve: refusing to listen on " << o.bind
               << " without a token: a non-loopback address lets other machines submit and "
@@ -182,6 +205,14 @@ int cmd_serve(const std::vector<std::string>& args) {
   if (!std::filesystem::is_directory(o.static_dir, ec))
     std::cerr << "spreadsense serve: warning: no dashboard folder at " << o.static_dir
               << " (the API works; give --static DIR)\n";
+  return std::nullopt;
+}
+
+}  // namespace
+
+int cmd_serve(const std::vector<std::string>& args) {
+  Options o;
+  if (const auto exit = read_options(args, o)) return *exit;
 
   try {
     db::Store store(o.db);
@@ -223,26 +254,7 @@ int cmd_serve(const std::vector<std::string>& args) {
     sigaddset(&pipe_set, SIGPIPE);
     pthread_sigmask(SIG_BLOCK, &pipe_set, nullptr);
 
-    if (o.demo) {
-      for (const auto& spec : demo_campaigns()) {
-        api::Request req;
-        req.method = "POST";
-        req.path = req.raw_target = "/api/campaigns";
-        req.headers["content-type"] = "application/json";
-        if (!o.token.empty()) req.headers["authorization"] = "Bearer " + o.token;
-        req.body = spec.dump();
-        const auto res = api.handle(req);
-        const auto body = json::parse(res.body, nullptr, false);
-        if (res.status == 201 || res.status == 200) {
-          std::cerr << "spreadsense serve: demo campaign " << body.value("id", 0) << " \""
-                    << spec["name"].get<std::string>() << "\" "
-                    << (res.status == 201 ? "submitted" : "already in the store") << "\n";
-        } else {
-          std::cerr << "spreadsense serve: demo campaign \"" << spec["name"].get<std::string>()
-                    << "\" refused: " << res.body << "\n";
-        }
-      }
-    }
+    if (o.demo) submit_demo_campaigns(api, o.token);
 
     std::thread http([&server] { server.serve(); });
     const std::string host = o.bind.find(':') != std::string::npos ? "[" + o.bind + "]" : o.bind;
