@@ -1,31 +1,23 @@
 #include "engine/vtk_writer.hpp"
 
-#include <cstdio>
-#include <fstream>
+#include <sstream>
 #include <stdexcept>
+
+#include "engine/util/file_io.hpp"
 
 namespace ss {
 
 namespace {
 
-// Writes through a temporary beside `path`, then renames: a reader never sees half a file.
+// The text `body` streams, doubles at 17 significant digits (max_digits10: they read back
+// exactly), written atomically: a reader never sees half a file.
 template <class Body>
 void write_atomically(const std::string& path, Body body) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + tmp);
-    out.precision(17);  // max_digits10: doubles read back exactly
-    body(out);
-    out.flush();
-    if (!out) throw std::runtime_error("writing " + tmp + " failed (disk full?)");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error("cannot rename " + tmp + " to " + path);
-  }
+  std::ostringstream out;
+  out.precision(17);
+  body(out);
+  write_file_atomic(path, out.str());
 }
-
 void vector_array(std::ostream& out, const char* name, const std::vector<double>& a,
                   const std::vector<double>& b, const std::vector<double>& c) {
   out << "        <DataArray type=\"Float64\" Name=\"" << name
