@@ -1,3 +1,4 @@
+// The service's calibration thread: fits queued calibrations batch by batch.
 #include "api/calibration_runner.hpp"
 
 #include <chrono>

@@ -1,3 +1,4 @@
+// The service's scheduler thread: runs queued campaigns one after another.
 #include "api/campaign_runner.hpp"
 
 #include <chrono>

@@ -1,3 +1,5 @@
+// `spreadsense serve`: the HTTP service with its embedded scheduler and calibrations, and the
+// demo campaigns.
 #include "api/cli_serve.hpp"
 
 #include <signal.h>

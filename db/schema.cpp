@@ -1,3 +1,4 @@
+// The schema's migrations, applied in order inside one transaction each.
 #include "db/schema.hpp"
 
 #include <array>

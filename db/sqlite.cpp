@@ -1,3 +1,4 @@
+// The thin C++ layer over SQLite: connections, statements, transactions and errors.
 #include "db/sqlite.hpp"
 
 #include <cmath>

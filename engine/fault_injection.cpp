@@ -1,3 +1,4 @@
+// SPREADSENSE_FAULT parsing and the per-attempt draw of which fault a worker injects.
 #include "engine/fault_injection.hpp"
 
 #include <cerrno>

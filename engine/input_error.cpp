@@ -1,3 +1,4 @@
+// Strict JSON input reading: range checks and messages that name the field's JSON path.
 #include "engine/input_error.hpp"
 
 #include <cstdio>

@@ -1,3 +1,5 @@
+// Scene JSON shared by every kind (materials, contact tables, dt), the kind registry, presets,
+// result timings and the throttled progress reporter.
 #include "engine/scene.hpp"
 
 #include "engine/contact_batch.hpp"

@@ -1,3 +1,4 @@
+// Main effects of a full factorial design.
 #include "orchestrator/analyze_factorial.hpp"
 
 #include <algorithm>

@@ -1,3 +1,4 @@
+// Morris elementary effects: mu, mu*, sigma and a bootstrap CI of mu*.
 #include "orchestrator/analyze_morris.hpp"
 
 #include <cmath>

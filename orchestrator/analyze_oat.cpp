@@ -1,3 +1,4 @@
+// One-at-a-time effects per factor against the replicate noise.
 #include "orchestrator/analyze_oat.hpp"
 
 #include <algorithm>

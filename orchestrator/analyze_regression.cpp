@@ -1,3 +1,4 @@
+// Standardised and rank regression coefficients of a Latin hypercube design.
 #include "orchestrator/analyze_regression.hpp"
 
 #include <Eigen/Dense>

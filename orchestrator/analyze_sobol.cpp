@@ -1,3 +1,4 @@
+// Sobol indices S1 and ST from a Saltelli design, with bootstrap CIs.
 #include "orchestrator/analyze_sobol.hpp"
 
 #include <algorithm>

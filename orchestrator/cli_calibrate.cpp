@@ -1,3 +1,4 @@
+// `spreadsense calibrate FILE` and `calibrate show|list`.
 #include "orchestrator/cli_calibrate.hpp"
 
 #include <signal.h>

@@ -1,3 +1,4 @@
+// `spreadsense campaign run|status|report|cancel`.
 #include "orchestrator/cli_campaign.hpp"
 
 #include <signal.h>

@@ -1,3 +1,5 @@
+// parse_int, the running binary's path, file existence and the one-orchestrator-per-database
+// lock, for the campaign, calibrate and serve subcommands.
 #include "orchestrator/cli_util.hpp"
 
 #include <fcntl.h>

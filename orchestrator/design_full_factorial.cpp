@@ -1,3 +1,4 @@
+// Full factorial design: every combination of the factors' levels once.
 #include "orchestrator/design_full_factorial.hpp"
 
 #include <stdexcept>

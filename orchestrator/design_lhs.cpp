@@ -1,3 +1,4 @@
+// Latin hypercube design: one point per stratum in every dimension.
 #include "orchestrator/design_lhs.hpp"
 
 #include <algorithm>

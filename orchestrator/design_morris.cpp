@@ -1,3 +1,4 @@
+// Morris trajectories on a p-level grid.
 #include "orchestrator/design_morris.hpp"
 
 #include <numeric>

@@ -1,3 +1,4 @@
+// One-at-a-time design: the reference point, then each factor's levels alone.
 #include "orchestrator/design_oat.hpp"
 
 #include <stdexcept>

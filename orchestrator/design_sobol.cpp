@@ -1,3 +1,4 @@
+// Saltelli design for Sobol indices, on a scrambled Sobol sequence.
 #include "orchestrator/design_sobol.hpp"
 
 #include <algorithm>

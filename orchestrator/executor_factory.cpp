@@ -1,3 +1,4 @@
+// The --executor flags shared by `campaign run` and `serve`, and the executor they make.
 #include "orchestrator/executor_factory.hpp"
 
 #include <cstdlib>

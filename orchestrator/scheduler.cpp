@@ -1,3 +1,5 @@
+// The campaign build loop: claims, launches, finishes and retries runs through an executor,
+// with every state change in the store; and the conversion of a result.json for the store.
 #include "orchestrator/scheduler.hpp"
 
 #include <signal.h>

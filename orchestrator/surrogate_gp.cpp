@@ -1,3 +1,4 @@
+// Gaussian-process and quadratic surrogates of a calibration's misfit.
 #include "orchestrator/surrogate_gp.hpp"
 
 #include <algorithm>

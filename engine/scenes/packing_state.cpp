@@ -1,3 +1,4 @@
+// A packing scene's initial and final states as LAMMPS data files.
 #include "engine/scenes/packing_state.hpp"
 
 #include <fstream>
