@@ -20,7 +20,11 @@ set(SS_FUZZ_PARSER_SOURCES
   ${SS_ROOT}/engine/input_error.cpp ${SS_ROOT}/engine/lammps_data.cpp ${SS_ROOT}/engine/scene.cpp
   ${SS_ROOT}/engine/size_distribution.cpp ${SS_ROOT}/engine/vtk_writer.cpp
   ${SS_ROOT}/orchestrator/campaign_spec.cpp
-  ${SS_ROOT}/orchestrator/calibration_spec.cpp ${SS_ROOT}/orchestrator/sha256.cpp)
+  ${SS_ROOT}/orchestrator/calibration_spec.cpp ${SS_ROOT}/orchestrator/sha256.cpp
+  ${SS_ROOT}/engine/run_outcome.cpp)
+# The shared layer (file reading and JSON text among it) and the worker protocol cli.cpp uses.
+file(GLOB SS_FUZZ_SHARED CONFIGURE_DEPENDS ${SS_ROOT}/engine/util/*.cpp ${SS_ROOT}/engine/worker/*.cpp)
+list(APPEND SS_FUZZ_PARSER_SOURCES ${SS_FUZZ_SHARED})
 file(GLOB SS_FUZZ_SCENES CONFIGURE_DEPENDS ${SS_ROOT}/engine/scenes/*.cpp)
 file(GLOB SS_FUZZ_SUPPORT_SOURCES CONFIGURE_DEPENDS ${SS_ROOT}/engine/analysis/*.cpp)
 list(APPEND SS_FUZZ_SUPPORT_SOURCES ${SS_ROOT}/engine/system.cpp ${SS_ROOT}/engine/contact_batch.cpp ${SS_ROOT}/engine/generation.cpp
