@@ -1,14 +1,12 @@
+// `spreadsense serve`: the HTTP service with its embedded scheduler and calibrations, and the
+// demo campaigns.
 #include "api/cli_serve.hpp"
 
-#include <fcntl.h>
 #include <signal.h>
-#include <sys/file.h>
 #include <unistd.h>
 
 #include <atomic>
-#include <cerrno>
 #include <chrono>
-#include <climits>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -22,6 +20,8 @@
 #include "api/server.hpp"
 #include "db/store.hpp"
 #include "engine/cli.hpp"
+#include "engine/util/parse_int.hpp"
+#include "orchestrator/cli_util.hpp"
 #include "orchestrator/executor_factory.hpp"
 
 #ifndef SS_WEB_STATIC_DIR
@@ -59,48 +59,6 @@ std::string usage() { return std::string(kUsage) + campaign::executor_usage(); }
 
 std::atomic<bool> g_stop{false};
 extern "C" void on_serve_signal(int) { g_stop.store(true); }
-
-std::optional<long long> parse_int(const std::string& s, long long lo, long long hi) {
-  char* end = nullptr;
-  errno = 0;
-  const long long v = std::strtoll(s.c_str(), &end, 10);
-  if (s.empty() || !end || *end || errno != 0 || v < lo || v > hi) return std::nullopt;
-  return v;
-}
-
-// The same lock `campaign run` takes: one orchestrator per database, so resuming a dead one's
-// running runs never steals those of a live one.
-class DatabaseLock {
- public:
-  explicit DatabaseLock(const std::string& db_path) {
-    const std::string path = db_path + ".lock";
-    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd_ < 0) throw std::runtime_error("cannot open " + path + ": " + std::strerror(errno));
-    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-      ::close(fd_);
-      throw std::runtime_error(
-          "another spreadsense orchestrator (serve or campaign run) is "
-          "using " +
-          db_path + " (lock " + path + ")");
-    }
-  }
-  ~DatabaseLock() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  DatabaseLock(const DatabaseLock&) = delete;
-  DatabaseLock& operator=(const DatabaseLock&) = delete;
-
- private:
-  int fd_ = -1;
-};
-
-std::string self_binary() {
-  char buf[PATH_MAX];
-  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
-  if (n <= 0)
-    throw std::runtime_error("cannot read /proc/self/exe: " + std::string(std::strerror(errno)));
-  return std::string(buf, static_cast<std::size_t>(n));
-}
 
 // Small campaigns that exercise every view of the dashboard: OAT with replicate noise, Sobol,
 // Morris on analytic functions (instant), and a DEM spreading OAT whose factors sit on two
@@ -162,28 +120,51 @@ struct Options {
   bool demo = false;
 };
 
+// Submits each demo campaign through the API, as a client would; one that is in the store
+// already is left as it is.
+void submit_demo_campaigns(api::Api& api, const std::string& token) {
+  for (const auto& spec : demo_campaigns()) {
+    api::Request req;
+    req.method = "POST";
+    req.path = req.raw_target = "/api/campaigns";
+    req.headers["content-type"] = "application/json";
+    if (!token.empty()) req.headers["authorization"] = "Bearer " + token;
+    req.body = spec.dump();
+    const auto res = api.handle(req);
+    const auto body = json::parse(res.body, nullptr, false);
+    if (res.status == 201 || res.status == 200) {
+      std::cerr << "spreadsense serve: demo campaign " << body.value("id", 0) << " \""
+                << spec["name"].get<std::string>() << "\" "
+                << (res.status == 201 ? "submitted" : "already in the store") << "\n";
+    } else {
+      std::cerr << "spreadsense serve: demo campaign \"" << spec["name"].get<std::string>()
+                << "\" refused: " << res.body << "\n";
+    }
+  }
+}
+
 bool printable_token(const std::string& t) {
   for (unsigned char c : t)
     if (c <= 0x20 || c >= 0x7f) return false;
   return true;
 }
 
-}  // namespace
+int refuse(const std::string& why) {
+  std::cerr << "spreadsense serve: " << why << "\n" << usage();
+  return kExitInvalid;
+}
 
-int cmd_serve(const std::vector<std::string>& args) {
-  Options o;
+// Reads the flags into `o` and checks them; an exit status when serve must stop there (--help,
+// or a refusal already explained on stderr).
+std::optional<int> read_options(const std::vector<std::string>& args, Options& o) {
   if (const char* env = std::getenv("SPREADSENSE_TOKEN")) o.token = env;
-  auto bad = [](const std::string& why) {
-    std::cerr << "spreadsense serve: " << why << "\n" << usage();
-    return kExitInvalid;
-  };
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& s = args[i];
     const bool has_value = i + 1 < args.size();
     try {
       if (campaign::parse_executor_flag(args, i, o.executor)) continue;
     } catch (const InputError& e) {
-      return bad(e.what());
+      return refuse(e.what());
     }
     if (s == "--help" || s == "-h") {
       std::cout << usage();
@@ -192,7 +173,7 @@ int cmd_serve(const std::vector<std::string>& args) {
       o.db = args[++i];
     } else if (s == "--port" && has_value) {
       const auto n = parse_int(args[++i], 0, 65535);
-      if (!n) return bad("--port must be an integer in [0, 65535], got \"" + args[i] + "\"");
+      if (!n) return refuse("--port must be an integer in [0, 65535], got \"" + args[i] + "\"");
       o.port = static_cast<int>(*n);
     } else if (s == "--bind" && has_value) {
       o.bind = args[++i];
@@ -203,18 +184,18 @@ int cmd_serve(const std::vector<std::string>& args) {
     } else if (s == "--demo") {
       o.demo = true;
     } else {
-      return bad("unexpected argument \"" + s + "\"");
+      return refuse("unexpected argument \"" + s + "\"");
     }
   }
-  if (o.db.empty()) return bad("--db must not be empty");
+  if (o.db.empty()) return refuse("--db must not be empty");
   try {
-    campaign::finish_executor_settings(o.executor, o.db, self_binary());
+    campaign::finish_executor_settings(o.executor, o.db, cli::self_binary());
   } catch (const InputError& e) {
-    return bad(e.what());
+    return refuse(e.what());
   }
   if (!o.token.empty() &&
       (o.token.size() < 16 || o.token.size() > 4096 || !printable_token(o.token)))
-    return bad("the token must be 16 to 4096 printable characters without spaces");
+    return refuse("the token must be 16 to 4096 printable characters without spaces");
   if (!api::is_loopback(o.bind) && o.token.empty()) {
     std::cerr << "spreadsense serve: refusing to listen on " << o.bind
               << " without a token: a non-loopback address lets other machines submit and "
@@ -226,14 +207,22 @@ int cmd_serve(const std::vector<std::string>& args) {
   if (!std::filesystem::is_directory(o.static_dir, ec))
     std::cerr << "spreadsense serve: warning: no dashboard folder at " << o.static_dir
               << " (the API works; give --static DIR)\n";
+  return std::nullopt;
+}
+
+}  // namespace
+
+int cmd_serve(const std::vector<std::string>& args) {
+  Options o;
+  if (const auto exit = read_options(args, o)) return *exit;
 
   try {
     db::Store store(o.db);
-    DatabaseLock lock(o.db);
+    cli::DatabaseLock lock(o.db, "serve or campaign run");
     api::StoreTurn turn;  // campaigns and calibrations take turns on the store
-    api::CampaignRunner runner({o.db, self_binary(), o.executor, 2.0, &turn});
+    api::CampaignRunner runner({o.db, cli::self_binary(), o.executor, 2.0, &turn});
     // Calibrations run beside the campaigns (api/calibration_runner.hpp), on local workers.
-    api::CalibrationRunner calibrations({o.db, self_binary(), o.executor.workers, 2.0,
+    api::CalibrationRunner calibrations({o.db, cli::self_binary(), o.executor.workers, 2.0,
                                          [&runner] { return runner.started(); }, &turn});
     api::RunnerControl control{[&runner] { runner.wake(); },
                                [&runner] { return runner.active_campaign(); },
@@ -267,26 +256,7 @@ int cmd_serve(const std::vector<std::string>& args) {
     sigaddset(&pipe_set, SIGPIPE);
     pthread_sigmask(SIG_BLOCK, &pipe_set, nullptr);
 
-    if (o.demo) {
-      for (const auto& spec : demo_campaigns()) {
-        api::Request req;
-        req.method = "POST";
-        req.path = req.raw_target = "/api/campaigns";
-        req.headers["content-type"] = "application/json";
-        if (!o.token.empty()) req.headers["authorization"] = "Bearer " + o.token;
-        req.body = spec.dump();
-        const auto res = api.handle(req);
-        const auto body = json::parse(res.body, nullptr, false);
-        if (res.status == 201 || res.status == 200) {
-          std::cerr << "spreadsense serve: demo campaign " << body.value("id", 0) << " \""
-                    << spec["name"].get<std::string>() << "\" "
-                    << (res.status == 201 ? "submitted" : "already in the store") << "\n";
-        } else {
-          std::cerr << "spreadsense serve: demo campaign \"" << spec["name"].get<std::string>()
-                    << "\" refused: " << res.body << "\n";
-        }
-      }
-    }
+    if (o.demo) submit_demo_campaigns(api, o.token);
 
     std::thread http([&server] { server.serve(); });
     const std::string host = o.bind.find(':') != std::string::npos ? "[" + o.bind + "]" : o.bind;

@@ -1,3 +1,5 @@
+// The store: status names, opening (WAL, migrations), campaigns and events. Runs are in
+// store_runs.cpp, calibrations in store_calibrations.cpp.
 #include "db/store.hpp"
 
 #include <algorithm>
@@ -8,18 +10,21 @@
 #include <utility>
 
 #include "db/schema.hpp"
+#include "db/store_rows.hpp"
+#include "engine/util/clock.hpp"
+#include "engine/util/hex.hpp"
 
 namespace ss::db {
 
 namespace {
 
-constexpr std::array<std::pair<RunStatus, std::string_view>, 6> kRunStatusNames = {{
-    {RunStatus::queued, "queued"},
-    {RunStatus::running, "running"},
-    {RunStatus::done, "done"},
-    {RunStatus::failed, "failed"},
-    {RunStatus::cancelled, "cancelled"},
-    {RunStatus::unstable, "unstable"},
+constexpr std::array<std::pair<RunState, std::string_view>, 6> kRunStateNames = {{
+    {RunState::queued, "queued"},
+    {RunState::running, "running"},
+    {RunState::done, "done"},
+    {RunState::failed, "failed"},
+    {RunState::cancelled, "cancelled"},
+    {RunState::unstable, "unstable"},
 }};
 
 constexpr std::array<std::pair<CampaignStatus, std::string_view>, 5> kCampaignStatusNames = {{
@@ -30,97 +35,6 @@ constexpr std::array<std::pair<CampaignStatus, std::string_view>, 5> kCampaignSt
     {CampaignStatus::cancelled, "cancelled"},
 }};
 
-double now_unix() {
-  using namespace std::chrono;
-  return duration<double>(system_clock::now().time_since_epoch()).count();
-}
-
-// Locks the Store and prefixes any DbError with the operation's name, so a message from deep
-// inside (a constraint, a busy lock) still says which call failed.
-template <class F>
-auto guarded(std::mutex& mutex, std::string_view operation, F&& body) {
-  std::lock_guard lock(mutex);
-  try {
-    return body();
-  } catch (const DbError& e) {
-    throw DbError(std::string(operation) + ": " + e.what(), e.code());
-  }
-}
-
-bool is_lowercase_hex(std::string_view s) {
-  if (s.empty() || s.size() > 128) return false;
-  for (char c : s) {
-    if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return false;
-  }
-  return true;
-}
-
-std::string id_text(std::int64_t id) { return std::to_string(id); }
-
-// Columns read by read_run(), in this order.
-constexpr const char* kSelectRun =
-    "SELECT hash, scene_json, seed, status, attempts, worker_pid, started_at, ended_at, reason, "
-    "wall_time_s FROM runs WHERE hash = ?";
-
-Run read_run(const Statement& s) {
-  Run r;
-  r.hash = s.text_at(0);
-  r.scene_json = s.text_at(1);
-  r.seed = static_cast<std::uint64_t>(s.int64_at(2));
-  r.status = parse_run_status(s.text_at(3));
-  r.attempts = static_cast<int>(s.int64_at(4));
-  r.worker_pid = s.optional_int64_at(5);
-  r.started_at = s.optional_double_at(6);
-  r.ended_at = s.optional_double_at(7);
-  r.reason = s.text_at(8);
-  r.wall_time_s = s.optional_double_at(9);
-  return r;
-}
-
-std::optional<Run> load_run(Connection& conn, std::string_view hash) {
-  auto s = conn.prepare(kSelectRun);
-  s.bind_all(hash);
-  if (!s.step()) return std::nullopt;
-  return read_run(s);
-}
-
-Campaign read_campaign(const Statement& s) {
-  Campaign c;
-  c.id = s.int64_at(0);
-  c.name = s.text_at(1);
-  c.spec_json = s.text_at(2);
-  c.status = parse_campaign_status(s.text_at(3));
-  c.created_at = s.double_at(4);
-  c.updated_at = s.double_at(5);
-  return c;
-}
-
-CampaignStatus require_campaign(Connection& conn, std::int64_t id) {
-  auto s = conn.prepare("SELECT status FROM campaigns WHERE id = ?");
-  s.bind_all(id);
-  if (!s.step()) throw DbError("no campaign with id " + id_text(id));
-  return parse_campaign_status(s.text_at(0));
-}
-
-// The run's status, or DbError if the hash is unknown.
-RunStatus require_run_status(Connection& conn, std::string_view hash, int* attempts = nullptr) {
-  auto s = conn.prepare("SELECT status, attempts FROM runs WHERE hash = ?");
-  s.bind_all(hash);
-  if (!s.step()) throw DbError("no run with hash '" + std::string(hash) + "'");
-  if (attempts) *attempts = static_cast<int>(s.int64_at(1));
-  return parse_run_status(s.text_at(0));
-}
-
-// Whether a campaign that is not cancelled still links the run: only then may it be queued.
-bool wanted_by_active_campaign(Connection& conn, std::string_view hash) {
-  auto s = conn.prepare(
-      "SELECT EXISTS (SELECT 1 FROM campaign_runs cr JOIN campaigns c ON c.id = cr.campaign_id "
-      "WHERE cr.run_hash = ? AND c.status <> 'cancelled')");
-  s.bind_all(hash);
-  s.step();
-  return s.int64_at(0) != 0;
-}
-
 bool same_json(const std::string& a, const std::string& b) {
   if (a == b) return true;
   const auto ja = nlohmann::json::parse(a, nullptr, false);
@@ -130,11 +44,11 @@ bool same_json(const std::string& a, const std::string& b) {
 
 }  // namespace
 
-std::string_view to_string(RunStatus status) {
-  for (const auto& [value, name] : kRunStatusNames) {
+std::string_view to_string(RunState status) {
+  for (const auto& [value, name] : kRunStateNames) {
     if (value == status) return name;
   }
-  throw DbError("invalid RunStatus value " + std::to_string(static_cast<int>(status)));
+  throw DbError("invalid RunState value " + std::to_string(static_cast<int>(status)));
 }
 
 std::string_view to_string(CampaignStatus status) {
@@ -144,8 +58,8 @@ std::string_view to_string(CampaignStatus status) {
   throw DbError("invalid CampaignStatus value " + std::to_string(static_cast<int>(status)));
 }
 
-RunStatus parse_run_status(std::string_view text) {
-  for (const auto& [value, name] : kRunStatusNames) {
+RunState parse_run_state(std::string_view text) {
+  for (const auto& [value, name] : kRunStateNames) {
     if (name == text) return value;
   }
   throw DbError("unknown run status '" + std::string(text) +
@@ -253,14 +167,14 @@ void Store::insert_points(std::int64_t id, const std::vector<PointRun>& points) 
         find_run.step();
         const bool same = same_json(find_run.text_at(0), p.scene_json) &&
                           static_cast<std::uint64_t>(find_run.int64_at(1)) == p.seed;
-        const auto status = parse_run_status(find_run.text_at(2));
+        const auto status = parse_run_state(find_run.text_at(2));
         find_run.reset();
         if (!same) {
           throw DbError("run " + p.run_hash +
                         " is already stored with a different scene or seed (hash collision "
                         "or a hash not computed from the resolved scene)");
         }
-        if (status == RunStatus::cancelled) revive_run.bind_all(p.run_hash).run();
+        if (status == RunState::cancelled) revive_run.bind_all(p.run_hash).run();
         revive_run.reset();
       }
       insert_link
@@ -281,7 +195,7 @@ std::int64_t Store::create_campaign(std::string_view name, std::string_view spec
                                     const std::vector<PointRun>& points) {
   return guarded(mutex_, "create_campaign", [&] {
     Transaction tx(conn_);
-    const double now = now_unix();
+    const double now = unix_seconds();
     auto insert_campaign = conn_.prepare(
         "INSERT INTO campaigns (name, spec_json, status, created_at, updated_at) "
         "VALUES (?, ?, 'queued', ?, ?)");
@@ -300,7 +214,7 @@ void Store::add_campaign_points(std::int64_t campaign_id, const std::vector<Poin
       throw DbError("campaign " + id_text(campaign_id) + " is cancelled; it takes no new points");
     insert_points(campaign_id, points);
     auto touch = conn_.prepare("UPDATE campaigns SET updated_at = ? WHERE id = ?");
-    touch.bind_all(now_unix(), campaign_id).run();
+    touch.bind_all(unix_seconds(), campaign_id).run();
     tx.commit();
   });
 }
@@ -352,12 +266,12 @@ void Store::set_campaign_status(std::int64_t id, CampaignStatus status) {
       throw DbError("campaign " + id_text(id) + " is cancelled; its status can no longer change");
     }
     auto s = conn_.prepare("UPDATE campaigns SET status = ?, updated_at = ? WHERE id = ?");
-    s.bind_all(to_string(status), now_unix(), id).run();
+    s.bind_all(to_string(status), unix_seconds(), id).run();
     tx.commit();
   });
 }
 
-Progress Store::campaign_progress(std::int64_t campaign_id) {
+CampaignProgress Store::campaign_progress(std::int64_t campaign_id) {
   return guarded(mutex_, "campaign_progress", [&] {
     Transaction tx(conn_, Transaction::Kind::deferred);  // one snapshot for both reads
     require_campaign(conn_, campaign_id);
@@ -372,7 +286,7 @@ Progress Store::campaign_progress(std::int64_t campaign_id) {
         "FROM campaign_runs cr JOIN runs r ON r.hash = cr.run_hash WHERE cr.campaign_id = ?");
     s.bind_all(campaign_id);
     s.step();
-    Progress p;
+    CampaignProgress p;
     p.total = s.int64_at(0);
     p.queued = s.int64_at(1);
     p.running = s.int64_at(2);
@@ -402,7 +316,7 @@ std::vector<CampaignRun> Store::campaign_runs(std::int64_t campaign_id) {
       row.replicate_index = s.int64_at(2);
       row.factors_json = s.text_at(3);
       row.run_hash = s.text_at(4);
-      row.status = parse_run_status(s.text_at(5));
+      row.status = parse_run_state(s.text_at(5));
       row.attempts = static_cast<int>(s.int64_at(6));
       out.push_back(std::move(row));
     }
@@ -419,7 +333,7 @@ std::int64_t Store::cancel_campaign(std::int64_t campaign_id) {
       throw DbError("campaign " + id_text(campaign_id) + " is " + std::string(to_string(status)) +
                     "; only queued or running campaigns can be cancelled");
     }
-    const double now = now_unix();
+    const double now = unix_seconds();
     auto mark =
         conn_.prepare("UPDATE campaigns SET status = 'cancelled', updated_at = ? WHERE id = ?");
     mark.bind_all(now, campaign_id).run();
@@ -438,333 +352,6 @@ std::int64_t Store::cancel_campaign(std::int64_t campaign_id) {
   });
 }
 
-// ---------------------------------------------------------------- runs
-
-std::optional<Run> Store::claim_next_run(std::int64_t campaign_id, std::int64_t worker_pid) {
-  return guarded(mutex_, "claim_next_run", [&]() -> std::optional<Run> {
-    // IMMEDIATE holds the write lock from the SELECT to the UPDATE: no other claimer can pick
-    // the same run in between.
-    Transaction tx(conn_);
-    if (require_campaign(conn_, campaign_id) == CampaignStatus::cancelled) return std::nullopt;
-    auto next = conn_.prepare(
-        "SELECT r.hash FROM campaign_runs cr JOIN runs r ON r.hash = cr.run_hash "
-        "WHERE cr.campaign_id = ? AND r.status = 'queued' "
-        "ORDER BY cr.point_index, cr.replicate_kind, cr.replicate_index LIMIT 1");
-    next.bind_all(campaign_id);
-    if (!next.step()) return std::nullopt;
-    const std::string hash = next.text_at(0);
-    auto take = conn_.prepare(
-        "UPDATE runs SET status = 'running', attempts = attempts + 1, worker_pid = ?, "
-        "started_at = ?, ended_at = NULL, wall_time_s = NULL WHERE hash = ? AND status = 'queued'");
-    take.bind_all(worker_pid, now_unix(), hash).run();
-    if (conn_.changes() != 1) throw DbError("run " + hash + " changed while being claimed");
-    auto run = load_run(conn_, hash);
-    tx.commit();
-    return run;
-  });
-}
-
-void Store::record_result(std::string_view run_hash, const RunResult& result) {
-  guarded(mutex_, "record_result", [&] {
-    if (result.status != RunStatus::done && result.status != RunStatus::failed &&
-        result.status != RunStatus::unstable) {
-      throw DbError("status of a result must be done, failed or unstable, not " +
-                    std::string(to_string(result.status)));
-    }
-    Transaction tx(conn_);
-    const RunStatus current = require_run_status(conn_, run_hash);
-    if (current != RunStatus::running) {
-      throw DbError("run " + std::string(run_hash) + " is " + std::string(to_string(current)) +
-                    ", not running; only a claimed run can take a result");
-    }
-    auto update = conn_.prepare(
-        "UPDATE runs SET status = ?, ended_at = ?, wall_time_s = ?, reason = ? WHERE hash = ?");
-    update
-        .bind_all(to_string(result.status), now_unix(), result.wall_time_s, result.reason, run_hash)
-        .run();
-    conn_.prepare("DELETE FROM metrics WHERE run_hash = ?").bind_all(run_hash).run();
-    conn_.prepare("DELETE FROM series WHERE run_hash = ?").bind_all(run_hash).run();
-    auto metric = conn_.prepare("INSERT INTO metrics (run_hash, key, value) VALUES (?, ?, ?)");
-    for (const auto& [key, value] : result.metrics) {
-      metric.bind_all(run_hash, key, value).run();
-      metric.reset();
-    }
-    auto series = conn_.prepare("INSERT INTO series (run_hash, key, json_text) VALUES (?, ?, ?)");
-    for (const auto& [key, text] : result.series) {
-      try {
-        series.bind_all(run_hash, key, text).run();
-      } catch (const DbError& e) {
-        throw DbError("series '" + key + "': " + e.what(), e.code());
-      }
-      series.reset();
-    }
-    tx.commit();
-  });
-}
-
-RunStatus Store::fail_or_requeue(std::string_view run_hash, std::string_view reason,
-                                 int max_attempts) {
-  return guarded(mutex_, "fail_or_requeue", [&] {
-    if (max_attempts < 1) {
-      throw DbError("max_attempts must be at least 1, got " + std::to_string(max_attempts));
-    }
-    Transaction tx(conn_);
-    int attempts = 0;
-    const RunStatus current = require_run_status(conn_, run_hash, &attempts);
-    if (current != RunStatus::running) {
-      throw DbError("run " + std::string(run_hash) + " is " + std::string(to_string(current)) +
-                    ", not running");
-    }
-    RunStatus next = RunStatus::failed;
-    if (attempts < max_attempts) {
-      next = wanted_by_active_campaign(conn_, run_hash) ? RunStatus::queued : RunStatus::cancelled;
-    }
-    if (next == RunStatus::queued) {
-      auto s = conn_.prepare(
-          "UPDATE runs SET status = 'queued', reason = ?, worker_pid = NULL, started_at = NULL, "
-          "ended_at = NULL, wall_time_s = NULL WHERE hash = ?");
-      s.bind_all(reason, run_hash).run();
-    } else {
-      auto s = conn_.prepare("UPDATE runs SET status = ?, reason = ?, ended_at = ? WHERE hash = ?");
-      s.bind_all(to_string(next), reason, now_unix(), run_hash).run();
-    }
-    tx.commit();
-    return next;
-  });
-}
-
-std::int64_t Store::requeue_running() {
-  return guarded(mutex_, "requeue_running", [&] {
-    Transaction tx(conn_);
-    auto requeue = conn_.prepare(
-        "UPDATE runs SET status = 'queued', worker_pid = NULL, started_at = NULL, ended_at = NULL, "
-        "wall_time_s = NULL, reason = 'requeued: its orchestrator stopped while it ran' "
-        "WHERE status = 'running' AND EXISTS (SELECT 1 FROM campaign_runs cr JOIN campaigns c "
-        "ON c.id = cr.campaign_id WHERE cr.run_hash = runs.hash AND c.status <> 'cancelled')");
-    requeue.run();
-    const std::int64_t requeued = conn_.changes();
-    // What is left running belongs only to cancelled campaigns.
-    auto cancel = conn_.prepare(
-        "UPDATE runs SET status = 'cancelled', ended_at = ?, "
-        "reason = 'cancelled: its orchestrator stopped and no active campaign needs it' "
-        "WHERE status = 'running'");
-    cancel.bind_all(now_unix()).run();
-    tx.commit();
-    return requeued;
-  });
-}
-
-bool Store::set_run_worker(std::string_view run_hash, std::int64_t worker_pid,
-                           std::optional<std::int64_t> log_campaign_id) {
-  return guarded(mutex_, "set_run_worker", [&] {
-    Transaction tx(conn_);
-    int attempts = 0;
-    require_run_status(conn_, run_hash, &attempts);
-    auto s = conn_.prepare("UPDATE runs SET worker_pid = ? WHERE hash = ? AND status = 'running'");
-    s.bind_all(worker_pid, run_hash).run();
-    const bool updated = conn_.changes() == 1;
-    if (updated && log_campaign_id) {
-      auto e = conn_.prepare(
-          "INSERT INTO events (ts, campaign_id, run_hash, kind, message) VALUES (?, ?, ?, ?, ?)");
-      e.bind_all(now_unix(), *log_campaign_id, run_hash, "run_started",
-                 "attempt " + std::to_string(attempts) + ", worker " + std::to_string(worker_pid))
-          .run();
-    }
-    tx.commit();
-    return updated;
-  });
-}
-
-bool Store::cancel_run(std::string_view run_hash, std::string_view reason) {
-  return guarded(mutex_, "cancel_run", [&] {
-    Transaction tx(conn_);
-    require_run_status(conn_, run_hash);
-    auto s = conn_.prepare(
-        "UPDATE runs SET status = 'cancelled', reason = ?, ended_at = ? "
-        "WHERE hash = ? AND status IN ('queued', 'running')");
-    s.bind_all(reason, now_unix(), run_hash).run();
-    const bool cancelled = conn_.changes() == 1;
-    tx.commit();
-    return cancelled;
-  });
-}
-
-RunTimes Store::campaign_run_times(std::int64_t campaign_id) {
-  return guarded(mutex_, "campaign_run_times", [&] {
-    Transaction tx(conn_, Transaction::Kind::deferred);
-    require_campaign(conn_, campaign_id);
-    auto s = conn_.prepare(
-        "SELECT count(*), coalesce(avg(wall_time_s), 0) FROM runs WHERE wall_time_s IS NOT NULL "
-        "AND hash IN (SELECT run_hash FROM campaign_runs WHERE campaign_id = ?)");
-    s.bind_all(campaign_id);
-    s.step();
-    RunTimes t;
-    t.runs = s.int64_at(0);
-    t.mean_wall_time_s = s.double_at(1);
-    return t;
-  });
-}
-
-std::optional<RunRecord> Store::get_run(std::string_view run_hash) {
-  return guarded(mutex_, "get_run", [&]() -> std::optional<RunRecord> {
-    Transaction tx(conn_, Transaction::Kind::deferred);  // run and results from one snapshot
-    auto run = load_run(conn_, run_hash);
-    if (!run) return std::nullopt;
-    RunRecord record{std::move(*run), {}, {}};
-    auto m = conn_.prepare("SELECT key, value FROM metrics WHERE run_hash = ?");
-    m.bind_all(run_hash);
-    while (m.step()) record.metrics.emplace(m.text_at(0), m.double_at(1));
-    auto s = conn_.prepare("SELECT key, json_text FROM series WHERE run_hash = ?");
-    s.bind_all(run_hash);
-    while (s.step()) record.series.emplace(s.text_at(0), s.text_at(1));
-    return record;
-  });
-}
-
-std::vector<MetricRow> Store::campaign_metrics(std::int64_t campaign_id) {
-  return guarded(mutex_, "campaign_metrics", [&] {
-    Transaction tx(conn_, Transaction::Kind::deferred);
-    require_campaign(conn_, campaign_id);
-    auto s = conn_.prepare(
-        "SELECT cr.point_index, cr.replicate_kind, cr.replicate_index, cr.factors_json, "
-        "r.hash, r.status, m.key, m.value "
-        "FROM campaign_runs cr JOIN runs r ON r.hash = cr.run_hash "
-        "JOIN metrics m ON m.run_hash = r.hash WHERE cr.campaign_id = ? "
-        "ORDER BY cr.point_index, cr.replicate_kind, cr.replicate_index, m.key");
-    s.bind_all(campaign_id);
-    std::vector<MetricRow> out;
-    while (s.step()) {
-      MetricRow row;
-      row.point_index = s.int64_at(0);
-      row.replicate_kind = s.text_at(1);
-      row.replicate_index = s.int64_at(2);
-      row.factors_json = s.text_at(3);
-      row.run_hash = s.text_at(4);
-      row.run_status = parse_run_status(s.text_at(5));
-      row.key = s.text_at(6);
-      row.value = s.double_at(7);
-      out.push_back(std::move(row));
-    }
-    return out;
-  });
-}
-
-// ---------------------------------------------------------------- calibrations
-
-namespace {
-
-constexpr const char* kSelectCalibration =
-    "SELECT id, name, spec_json, status, campaign_id, result_json, reason, created_at, updated_at "
-    "FROM calibrations";
-
-Calibration read_calibration(const Statement& s) {
-  Calibration c;
-  c.id = s.int64_at(0);
-  c.name = s.text_at(1);
-  c.spec_json = s.text_at(2);
-  c.status = parse_campaign_status(s.text_at(3));
-  c.campaign_id = s.optional_int64_at(4);
-  c.result_json = s.optional_text_at(5);
-  c.reason = s.text_at(6);
-  c.created_at = s.double_at(7);
-  c.updated_at = s.double_at(8);
-  return c;
-}
-
-void require_calibration(Connection& conn, std::int64_t id) {
-  auto s = conn.prepare("SELECT 1 FROM calibrations WHERE id = ?");
-  s.bind_all(id);
-  if (!s.step()) throw DbError("no calibration with id " + id_text(id));
-}
-
-}  // namespace
-
-std::int64_t Store::create_calibration(std::string_view name, std::string_view spec_json) {
-  return guarded(mutex_, "create_calibration", [&] {
-    const double now = now_unix();
-    auto s = conn_.prepare(
-        "INSERT INTO calibrations (name, spec_json, status, created_at, updated_at) "
-        "VALUES (?, ?, 'queued', ?, ?)");
-    s.bind_all(name, spec_json, now, now).run();
-    return conn_.last_insert_rowid();
-  });
-}
-
-std::optional<Calibration> Store::get_calibration(std::int64_t id) {
-  return guarded(mutex_, "get_calibration", [&]() -> std::optional<Calibration> {
-    auto s = conn_.prepare(std::string(kSelectCalibration) + " WHERE id = ?");
-    s.bind_all(id);
-    if (!s.step()) return std::nullopt;
-    return read_calibration(s);
-  });
-}
-
-std::vector<Calibration> Store::list_calibrations() {
-  return guarded(mutex_, "list_calibrations", [&] {
-    auto s = conn_.prepare(std::string(kSelectCalibration) + " ORDER BY id DESC");
-    std::vector<Calibration> out;
-    while (s.step()) out.push_back(read_calibration(s));
-    return out;
-  });
-}
-
-void Store::set_calibration_campaign(std::int64_t id, std::int64_t campaign_id) {
-  guarded(mutex_, "set_calibration_campaign", [&] {
-    Transaction tx(conn_);
-    require_calibration(conn_, id);
-    auto s = conn_.prepare("UPDATE calibrations SET campaign_id = ?, updated_at = ? WHERE id = ?");
-    s.bind_all(campaign_id, now_unix(), id).run();
-    tx.commit();
-  });
-}
-
-void Store::set_calibration_status(std::int64_t id, CalibrationStatus status,
-                                   std::string_view reason,
-                                   std::optional<std::string> result_json) {
-  guarded(mutex_, "set_calibration_status", [&] {
-    Transaction tx(conn_);
-    require_calibration(conn_, id);
-    auto s = conn_.prepare(
-        "UPDATE calibrations SET status = ?, reason = ?, result_json = coalesce(?, result_json), "
-        "updated_at = ? WHERE id = ?");
-    s.bind_all(to_string(status), std::string(reason), result_json, now_unix(), id).run();
-    tx.commit();
-  });
-}
-
-void Store::record_calibration_evaluation(std::int64_t calibration_id,
-                                          const CalibrationEvaluation& e) {
-  guarded(mutex_, "record_calibration_evaluation", [&] {
-    auto s = conn_.prepare(
-        "INSERT OR REPLACE INTO calibration_evaluations (calibration_id, seq, phase, params_json, "
-        "outputs_json, misfit) VALUES (?, ?, ?, ?, ?, ?)");
-    s.bind_all(calibration_id, e.seq, e.phase, e.params_json, e.outputs_json, e.misfit).run();
-  });
-}
-
-std::vector<CalibrationEvaluation> Store::calibration_evaluations(std::int64_t calibration_id,
-                                                                  std::int64_t after_seq) {
-  return guarded(mutex_, "calibration_evaluations", [&] {
-    Transaction tx(conn_, Transaction::Kind::deferred);
-    require_calibration(conn_, calibration_id);
-    auto s = conn_.prepare(
-        "SELECT seq, phase, params_json, outputs_json, misfit FROM calibration_evaluations "
-        "WHERE calibration_id = ? AND seq > ? ORDER BY seq");
-    s.bind_all(calibration_id, after_seq);
-    std::vector<CalibrationEvaluation> out;
-    while (s.step()) {
-      CalibrationEvaluation e;
-      e.seq = s.int64_at(0);
-      e.phase = s.text_at(1);
-      e.params_json = s.text_at(2);
-      e.outputs_json = s.text_at(3);
-      e.misfit = s.optional_double_at(4);
-      out.push_back(std::move(e));
-    }
-    return out;
-  });
-}
-
 // ---------------------------------------------------------------- events
 
 std::int64_t Store::add_event(std::string_view kind, std::string_view message,
@@ -773,7 +360,7 @@ std::int64_t Store::add_event(std::string_view kind, std::string_view message,
   return guarded(mutex_, "add_event", [&] {
     auto s = conn_.prepare(
         "INSERT INTO events (ts, campaign_id, run_hash, kind, message) VALUES (?, ?, ?, ?, ?)");
-    s.bind_all(now_unix(), campaign_id, run_hash, kind, message).run();
+    s.bind_all(unix_seconds(), campaign_id, run_hash, kind, message).run();
     return conn_.last_insert_rowid();
   });
 }

@@ -1,38 +1,27 @@
 #pragma once
-// Engine subcommands of the `spreadsense` binary.
-#include <nlohmann/json.hpp>
+// The engine's subcommands of the `spreadsense` binary (scene, sim, worker, analyze) and the
+// pieces they share. Their exit statuses: engine/worker/exit_code.hpp.
+#include <atomic>
 #include <string>
 #include <vector>
 
-namespace ss {
+#include "engine/worker/exit_code.hpp"
 
-// Exit codes shared by every subcommand.
-// A cancelled run (SIGTERM) exits with kExitCancelled.
-enum ExitCode : int {
-  kExitOk = 0,
-  kExitFailure = 1,
-  kExitInvalid = 2,
-  kExitUnstable = 3,
-  kExitCancelled = 4
-};
+namespace ss {
 
 int cmd_scene(const std::vector<std::string>& args);
 int cmd_sim(const std::vector<std::string>& args);
-// `worker --job FILE --out DIR`: one resolved scene, progress as JSON lines on stdout,
-// DIR/result.json written atomically, SIGTERM stops at the next step boundary.
+// `worker --job FILE --out DIR`: one resolved scene for the orchestrator, speaking the worker
+// protocol (engine/worker/protocol.hpp); in engine/worker/worker_command.cpp.
 int cmd_worker(const std::vector<std::string>& args);
 // `analyze STATE --scene SCENE.json --out DIR`: bed metrics of a LAMMPS data file (from this
 // engine or any other DEM code) for a spreading scene's geometry; DIR/result.json.
 int cmd_analyze(const std::vector<std::string>& args);
 
-// Reads a JSON file; InputError naming the file on failure.
-std::string read_text_file(const std::string& path, const std::string& field);
-// Parses JSON text; InputError naming `source` on anything the parser refuses, including a
-// number too large for a double (nlohmann reports that as out_of_range, not parse_error).
-nlohmann::json parse_json_text(const std::string& text, const std::string& source);
-// Writes via a temporary file and rename, so readers never see a partial file.
-void write_file_atomic(const std::string& path, const std::string& text);
-// mkdir -p
-void make_dirs(const std::string& path);
+// --- shared by the subcommands
+// `--threads N`: an integer in [1, 256]; otherwise false, after a message naming the command.
+bool parse_threads(const char* cmd, const std::string& value, int& threads);
+// From now on SIGTERM and SIGINT set the returned flag, which a run polls at step boundaries.
+const std::atomic<bool>* install_cancel_handler();
 
 }  // namespace ss

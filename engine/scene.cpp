@@ -1,22 +1,18 @@
+// Scene JSON shared by every kind (materials, contact tables, dt), the kind registry, presets,
+// result timings and the throttled progress reporter.
 #include "engine/scene.hpp"
 
 #include "engine/dem/contact_batch.hpp"
 
 #include <sys/resource.h>
 
-#include <chrono>
 #include <cmath>
 
 namespace ss {
 
-double wall_clock() {
-  using namespace std::chrono;
-  return duration<double>(steady_clock::now().time_since_epoch()).count();
-}
-
 json Result::to_json() const {
   json j;
-  j["status"] = run_status_name(status);
+  j["status"] = run_outcome_name(status);
   j["reason"] = reason;
   j["metrics"] = metrics;
   j["series"] = series;
@@ -189,7 +185,7 @@ void finish_result(Result& res, const System& sys, double wall_s, int64_t steps)
   for (const auto& [kind, ratio] : sys.max_overlap_by_contact()) by_kind[kind] = ratio;
   res.series["overlap"] = {{"max_ratio_by_contact", by_kind},
                            {"time_of_max_ms", sys.max_overlap_time() * 1e3}};
-  if (res.status != RunStatus::Ok) {
+  if (res.status != RunOutcome::Ok) {
     // physics.md: the partial metrics of an unstable run are not reported as valid.
     res.series["partial_metrics"] = res.metrics;
     res.metrics = json::object();
@@ -197,17 +193,17 @@ void finish_result(Result& res, const System& sys, double wall_s, int64_t steps)
 }
 
 ProgressReporter::ProgressReporter(const RunOptions& opts, size_t particles)
-    : opts_(opts), particles_(particles), start_(wall_clock()) {}
+    : opts_(opts), particles_(particles), start_(monotonic_seconds()) {}
 
 void ProgressReporter::update(const std::string& phase, double sim_time, double fraction,
                               int64_t steps_done) {
   if (!opts_.progress) return;
-  const double now = wall_clock();
+  const double now = monotonic_seconds();
   // Throttled, except that a new phase is always reported.
   if (last_ >= 0 && now - last_ < 0.25 && fraction < 1.0 && phase == last_phase_) return;
   last_ = now;
   last_phase_ = phase;
-  Progress p;
+  RunProgress p;
   p.phase = phase;
   p.sim_time_s = sim_time;
   p.fraction = std::clamp(fraction, 0.0, 1.0);

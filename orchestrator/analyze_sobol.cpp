@@ -1,10 +1,11 @@
+// Sobol indices S1 and ST from a Saltelli design, with bootstrap CIs.
 #include "orchestrator/analyze_sobol.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-#include "orchestrator/analyze_morris.hpp"  // two_sided_z
+#include "engine/util/statistics.hpp"
 
 namespace ss::sa {
 
@@ -38,15 +39,6 @@ Indices estimate(const doe::SaltelliLayout& L, const std::vector<double>& y,
     out.st[i] = 0.5 * st / n / var;
   }
   return out;
-}
-
-double stdev(const std::vector<double>& v) {  // divisor n - 1
-  double m = 0.0;
-  for (double x : v) m += x;
-  m /= static_cast<double>(v.size());
-  double s = 0.0;
-  for (double x : v) s += (x - m) * (x - m);
-  return std::sqrt(s / static_cast<double>(v.size() - 1));
 }
 
 }  // namespace
@@ -87,7 +79,7 @@ SobolResult analyze_sobol(const doe::Problem& problem, const doe::SaltelliLayout
 
   std::vector<std::vector<double>> boot_s1(layout.d, std::vector<double>(n_boot));
   auto boot_st = boot_s1;
-  doe::Rng rng(seed);
+  Rng rng = Rng::for_design(seed);
   std::vector<std::size_t> idx(layout.n);
   for (std::size_t b = 0; b < n_boot; ++b) {
     for (auto& j : idx) j = static_cast<std::size_t>(rng.below(layout.n));
@@ -103,8 +95,8 @@ SobolResult analyze_sobol(const doe::Problem& problem, const doe::SaltelliLayout
   res.S1 = point.s1;
   res.ST = point.st;
   for (std::size_t i = 0; i < layout.d; ++i) {
-    res.S1_conf.push_back(z * stdev(boot_s1[i]));
-    res.ST_conf.push_back(z * stdev(boot_st[i]));
+    res.S1_conf.push_back(z * sample_stdev(boot_s1[i]));
+    res.ST_conf.push_back(z * sample_stdev(boot_st[i]));
   }
   return res;
 }

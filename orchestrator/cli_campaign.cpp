@@ -1,3 +1,4 @@
+// `spreadsense campaign run|status|report|cancel`.
 #include "orchestrator/cli_campaign.hpp"
 
 #include <signal.h>
@@ -10,6 +11,8 @@
 #include <optional>
 
 #include "engine/cli.hpp"
+#include "engine/util/file_io.hpp"
+#include "engine/util/parse_int.hpp"
 #include "orchestrator/campaign_plan.hpp"
 #include "orchestrator/cli_util.hpp"
 #include "orchestrator/executor_factory.hpp"
@@ -104,7 +107,7 @@ int run_campaign(const Args& a) {
     return kExitInvalid;
   }
   db::Store store(a.db);
-  cli::DatabaseLock lock(a.db);
+  cli::DatabaseLock lock(a.db, "campaign run or calibrate", "; wait for it or cancel its campaign");
   std::int64_t id = 0;
   if (const auto existing = find_campaign(store, plan.spec)) {
     id = *existing;
@@ -215,7 +218,7 @@ int cmd_campaign(const std::vector<std::string>& args) {
     } else if (!s.empty() && s[0] != '-' && a.sub == "run" && a.file.empty()) {
       a.file = s;
     } else if (!s.empty() && s[0] != '-' && a.sub != "run" && !a.id) {
-      const auto n = cli::parse_int(s, 1, LLONG_MAX);
+      const auto n = parse_int(s, 1, LLONG_MAX);
       if (!n) return bad("campaign ID must be a positive integer, got \"" + s + "\"");
       a.id = *n;
     } else {

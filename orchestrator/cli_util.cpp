@@ -1,3 +1,5 @@
+// parse_int, the running binary's path, file existence and the one-orchestrator-per-database
+// lock, for the campaign, calibrate and serve subcommands.
 #include "orchestrator/cli_util.hpp"
 
 #include <fcntl.h>
@@ -13,14 +15,6 @@
 
 namespace ss::cli {
 
-std::optional<long long> parse_int(const std::string& s, long long lo, long long hi) {
-  char* end = nullptr;
-  errno = 0;
-  const long long v = std::strtoll(s.c_str(), &end, 10);
-  if (s.empty() || !end || *end || errno != 0 || v < lo || v > hi) return std::nullopt;
-  return v;
-}
-
 std::string self_binary() {
   char buf[PATH_MAX];
   const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
@@ -34,17 +28,16 @@ bool file_exists(const std::string& path) {
   return ::stat(path.c_str(), &st) == 0;
 }
 
-DatabaseLock::DatabaseLock(const std::string& db_path) {
+DatabaseLock::DatabaseLock(const std::string& db_path, const std::string& holders,
+                           const std::string& advice) {
   const std::string path = db_path + ".lock";
   fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd_ < 0) throw std::runtime_error("cannot open " + path + ": " + std::strerror(errno));
   if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
     ::close(fd_);
     fd_ = -1;
-    throw std::runtime_error(
-        "another spreadsense orchestrator (campaign run or calibrate) is "
-        "using " +
-        db_path + " (lock " + path + "); wait for it or cancel its campaign");
+    throw std::runtime_error("another spreadsense orchestrator (" + holders + ") is using " +
+                             db_path + " (lock " + path + ")" + advice);
   }
 }
 

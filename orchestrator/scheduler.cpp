@@ -1,9 +1,10 @@
+// The campaign build loop: claims, launches, finishes and retries runs through an executor,
+// with every state change in the store; and the conversion of a result.json for the store.
 #include "orchestrator/scheduler.hpp"
 
 #include <signal.h>
 #include <unistd.h>
 
-#include <chrono>
 #include <climits>
 #include <cmath>
 #include <cstring>
@@ -12,27 +13,15 @@
 #include <set>
 #include <sstream>
 
+#include "engine/util/clock.hpp"
+#include "engine/worker/protocol.hpp"
+
 namespace ss::campaign {
 
 namespace {
 
-double now_s() {
-  using namespace std::chrono;
-  return duration<double>(steady_clock::now().time_since_epoch()).count();
-}
-
 // Requeues that are not the run's fault (orchestrator stopped) must never exhaust its attempts.
 constexpr int kAlwaysRequeue = INT_MAX;
-
-std::optional<json> read_result(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return std::nullopt;
-  std::stringstream ss;
-  ss << f.rdbuf();
-  auto j = json::parse(ss.str(), nullptr, false);
-  if (j.is_discarded() || !j.is_object()) return std::nullopt;
-  return j;
-}
 
 std::string signal_name(int sig) {
   return "signal " + std::to_string(sig) + " (" + std::string(::strsignal(sig)) + ")";
@@ -93,10 +82,16 @@ CampaignState campaign_state(db::Store& store, std::int64_t campaign_id) {
 
 db::RunResult result_from_json(const json& result, double fallback_wall_s) {
   db::RunResult r;
-  const std::string status = result.value("status", "failed");
-  r.status = status == "ok"         ? db::RunStatus::done
-             : status == "unstable" ? db::RunStatus::unstable
-                                    : db::RunStatus::failed;
+  switch (worker::result_outcome(result)) {
+    case RunOutcome::Ok:
+      r.status = db::RunState::done;
+      break;
+    case RunOutcome::Unstable:
+      r.status = db::RunState::unstable;
+      break;
+    default:
+      r.status = db::RunState::failed;
+  }
   r.reason = result.value("reason", "");
   if (const auto m = result.find("metrics"); m != result.end() && m->is_object()) {
     for (auto it = m->begin(); it != m->end(); ++it) {
@@ -133,10 +128,10 @@ Scheduler::Scheduler(db::Store& store, Executor& executor, SchedulerOptions opti
 bool Scheduler::keep_finished_result(std::int64_t campaign_id, const Job& job) {
   const std::string path = executor_.result_path(job);
   if (path.empty()) return false;
-  const auto result = read_result(path);
+  const auto result = worker::read_result(path);
   if (!result) return false;
   const db::RunResult r = result_from_json(*result, 0);
-  if (r.status != db::RunStatus::done && r.status != db::RunStatus::unstable) return false;
+  if (r.status != db::RunState::done && r.status != db::RunState::unstable) return false;
   store_.record_result(job.run_hash, r);
   store_.add_event("run_result_kept", "finished while no orchestrator was watching: " + path,
                    campaign_id, job.run_hash);
@@ -147,9 +142,9 @@ std::int64_t Scheduler::keep_finished_results(std::int64_t campaign_id) {
   std::int64_t kept = 0;
   std::set<std::string> seen;
   for (const auto& link : store_.campaign_runs(campaign_id)) {
-    if (link.status != db::RunStatus::running || !seen.insert(link.run_hash).second) continue;
+    if (link.status != db::RunState::running || !seen.insert(link.run_hash).second) continue;
     const auto record = store_.get_run(link.run_hash);
-    if (!record || record->run.status != db::RunStatus::running) continue;
+    if (!record || record->run.status != db::RunState::running) continue;
     const Job job{link.run_hash, record->run.scene_json, record->run.attempts,
                   options_.run_timeout_s};
     kept += keep_finished_result(campaign_id, job);
@@ -163,9 +158,9 @@ void Scheduler::recover(std::int64_t campaign_id) {
   std::set<std::string> seen;
   std::int64_t requeued = 0, adopted = 0, kept = 0;
   for (const auto& link : store_.campaign_runs(campaign_id)) {
-    if (link.status != db::RunStatus::running || !seen.insert(link.run_hash).second) continue;
+    if (link.status != db::RunState::running || !seen.insert(link.run_hash).second) continue;
     const auto record = store_.get_run(link.run_hash);
-    if (!record || record->run.status != db::RunStatus::running) continue;
+    if (!record || record->run.status != db::RunState::running) continue;
     Job job{link.run_hash, record->run.scene_json, record->run.attempts, options_.run_timeout_s};
     if (record->run.worker_pid && executor_.adopt(job, JobHandle{*record->run.worker_pid})) {
       in_flight_[link.run_hash] = {job, JobHandle{*record->run.worker_pid}};
@@ -220,15 +215,15 @@ void Scheduler::check_store(std::int64_t campaign_id, bool& cancelling) {
   }
   for (auto& [hash, f] : in_flight_) {
     const auto record = store_.get_run(hash);
-    if (record && record->run.status != db::RunStatus::running) executor_.cancel(f.handle);
+    if (record && record->run.status != db::RunState::running) executor_.cancel(f.handle);
   }
 }
 
 void Scheduler::retry(std::int64_t campaign_id, const std::string& hash, const std::string& reason,
                       int max_attempts) {
   const auto next = store_.fail_or_requeue(hash, reason, max_attempts);
-  const char* kind = next == db::RunStatus::queued      ? "run_retry"
-                     : next == db::RunStatus::cancelled ? "run_cancelled"
+  const char* kind = next == db::RunState::queued      ? "run_retry"
+                     : next == db::RunState::cancelled ? "run_cancelled"
                                                         : "run_failed";
   store_.add_event(kind, reason, campaign_id, hash);
 }
@@ -236,21 +231,22 @@ void Scheduler::retry(std::int64_t campaign_id, const std::string& hash, const s
 void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
   in_flight_.erase(f.run_hash);
   const auto record = store_.get_run(f.run_hash);
-  if (!record || record->run.status != db::RunStatus::running) {
+  if (!record || record->run.status != db::RunState::running) {
     // Cancelled on its own while it ran: the store already says so.
     store_.add_event("run_stopped", "worker stopped after the run was cancelled", campaign_id,
                      f.run_hash);
     return;
   }
   const std::string attempt = " (attempt " + std::to_string(f.attempt) + ")";
-  // A worker that finished before the stop reached it (exit 0 or 3, a valid result): its result
-  // stands. Queueing it again would compute the run a second time after a restart.
-  if (f.cancelled && f.end == FinishedJob::End::exited && (f.exit_code == 0 || f.exit_code == 3)) {
-    if (const auto result = read_result(f.result_path)) {
+  // A worker that finished before the stop reached it (ok or unstable, a valid result): its
+  // result stands. Queueing it again would compute the run a second time after a restart.
+  if (f.cancelled && f.end == FinishedJob::End::exited &&
+      worker::exit_code_has_result(f.exit_code)) {
+    if (const auto result = worker::read_result(f.result_path)) {
       db::RunResult r = result_from_json(*result, f.wall_s);
-      if (r.status == db::RunStatus::done || r.status == db::RunStatus::unstable) {
+      if (r.status == db::RunState::done || r.status == db::RunState::unstable) {
         store_.record_result(f.run_hash, r);
-        if (r.status == db::RunStatus::unstable)
+        if (r.status == db::RunState::unstable)
           store_.add_event("run_unstable", r.reason, campaign_id, f.run_hash);
         return;
       }
@@ -283,17 +279,17 @@ void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
     retry(campaign_id, f.run_hash, "worker lost: " + f.error + attempt, options_.max_attempts);
     return;
   }
-  const auto result = read_result(f.result_path);
-  if (f.exit_code == 2) {
+  const auto result = worker::read_result(f.result_path);
+  if (f.exit_code == kExitInvalid) {
     // Invalid input does not get better with retries.
     retry(campaign_id, f.run_hash, "invalid job: " + f.error, 1);
     return;
   }
-  if (result && (f.exit_code == 0 || f.exit_code == 3)) {
+  if (result && worker::exit_code_has_result(f.exit_code)) {
     db::RunResult r = result_from_json(*result, f.wall_s);
-    if (r.status == db::RunStatus::done || r.status == db::RunStatus::unstable) {
+    if (r.status == db::RunState::done || r.status == db::RunState::unstable) {
       store_.record_result(f.run_hash, r);
-      if (r.status == db::RunStatus::unstable)
+      if (r.status == db::RunState::unstable)
         store_.add_event("run_unstable", r.reason, campaign_id, f.run_hash);
       return;
     }
@@ -310,7 +306,7 @@ void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
 
 void Scheduler::report(std::int64_t campaign_id, bool force) {
   if (!options_.on_progress) return;
-  const double now = now_s();
+  const double now = monotonic_seconds();
   if (!force && last_report_ >= 0 && now - last_report_ < 0.25) return;
   last_report_ = now;
   options_.on_progress(campaign_state(store_, campaign_id));
@@ -327,7 +323,7 @@ db::CampaignStatus Scheduler::run(std::int64_t campaign_id) {
 
   const auto stopping = [&] { return options_.stop && options_.stop->load(); };
   bool cancelling = false, stop_sent = false;
-  double last_check = now_s();
+  double last_check = monotonic_seconds();
   for (;;) {
     if (stopping() && !stop_sent) {
       stop_sent = true;
@@ -339,9 +335,9 @@ db::CampaignStatus Scheduler::run(std::int64_t campaign_id) {
       }
       for (auto& [hash, f] : in_flight_) executor_.cancel(f.handle);
     }
-    if (now_s() - last_check >= options_.store_check_s) {
+    if (monotonic_seconds() - last_check >= options_.store_check_s) {
       check_store(campaign_id, cancelling);
-      last_check = now_s();
+      last_check = monotonic_seconds();
     }
     bool queue_empty = false;
     while (!cancelling && !stop_sent && executor_.running() < executor_.slots()) {

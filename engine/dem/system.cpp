@@ -15,20 +15,6 @@
 
 namespace ss {
 
-const char* run_status_name(RunStatus s) {
-  switch (s) {
-    case RunStatus::Ok:
-      return "ok";
-    case RunStatus::Unstable:
-      return "unstable";
-    case RunStatus::Failed:
-      return "failed";
-    case RunStatus::Cancelled:
-      return "cancelled";
-  }
-  return "failed";
-}
-
 System::System(SystemConfig cfg) : cfg_(std::move(cfg)) {}
 
 size_t System::add_particle(double radius, const Vec3& pos, const Vec3& vel, const Vec3& w,
@@ -68,8 +54,8 @@ double System::rayleigh_dt() const {
   return t;
 }
 
-void System::set_status(RunStatus s, const std::string& reason) {
-  if (status_ == RunStatus::Ok) {
+void System::set_status(RunOutcome s, const std::string& reason) {
+  if (status_ == RunOutcome::Ok) {
     status_ = s;
     reason_ = reason;
   }
@@ -203,7 +189,7 @@ void System::forces(bool kick) {
 
 void System::step() {
   if (!initialized_) initialize();
-  if (status_ != RunStatus::Ok) return;
+  if (status_ != RunOutcome::Ok) return;
   const double dt = cfg_.dt;
   const DriftExtrema drift =
       integrator_.kick_and_drift(p_, cfg_.domain, box_, list_, dt, threads_now());
@@ -214,7 +200,7 @@ void System::step() {
   time_ += dt;
   ++steps_;
   if (const std::string why = speed_problem(drift.vmax2, cfg_.max_speed, steps_); !why.empty()) {
-    set_status(RunStatus::Unstable, why);
+    set_status(RunOutcome::Unstable, why);
     return;
   }
   list_.set_max_displacement(std::sqrt(drift.disp2));
@@ -227,13 +213,13 @@ void System::step() {
   (this->*force_kernel_)(true);
   const std::string why = overlap_problem(monitor_.last_max_overlap(), cfg_.overlap_abort, steps_,
                                           time_, [&] { return describe_largest_overlap(); });
-  if (!why.empty()) set_status(RunStatus::Unstable, why);
+  if (!why.empty()) set_status(RunOutcome::Unstable, why);
 }
 
 int64_t System::run(int64_t nsteps) {
   if (!initialized_) initialize();
   int64_t done = 0;
-  while (done < nsteps && status_ == RunStatus::Ok) {
+  while (done < nsteps && status_ == RunOutcome::Ok) {
     step();
     ++done;
   }

@@ -21,12 +21,10 @@
 #include "engine/dem/wall_candidates.hpp"
 #include "engine/dem/wall_forces.hpp"
 #include "engine/material.hpp"
+#include "engine/run_outcome.hpp"
 #include "engine/vec3.hpp"
 
 namespace ss {
-
-enum class RunStatus { Ok, Unstable, Failed, Cancelled };
-const char* run_status_name(RunStatus s);
 
 struct SystemConfig {
   Material material;     // the powder's
@@ -79,7 +77,7 @@ class System {
   double time() const { return time_; }
   int64_t steps() const { return steps_; }
   double dt() const { return cfg_.dt; }
-  RunStatus status() const { return status_; }
+  RunOutcome status() const { return status_; }
   const std::string& reason() const { return reason_; }
   double max_overlap_ratio_seen() const { return monitor_.max_overlap_seen(); }
   double last_max_overlap_ratio() const { return monitor_.last_max_overlap(); }
@@ -111,7 +109,7 @@ class System {
   // Bytes held per particle in particle arrays, neighbour lists and contact history.
   size_t memory_bytes() const;
   // Mark the run failed/unstable from outside (e.g. a scene's own checks).
-  void set_status(RunStatus s, const std::string& reason);
+  void set_status(RunOutcome s, const std::string& reason);
   // Remove particles (e.g. powder that left the plate); history of the rest is kept.
   void remove_particles(const std::vector<size_t>& indices);
 
@@ -156,7 +154,7 @@ class System {
   bool initialized_ = false;
   double time_ = 0;
   int64_t steps_ = 0;
-  RunStatus status_ = RunStatus::Ok;
+  RunOutcome status_ = RunOutcome::Ok;
   std::string reason_;
 };
 

@@ -68,7 +68,7 @@ struct CollisionScene : Scene {
       }
     };
     ProgressReporter prog(opts, p.size());
-    const double t0 = wall_clock();
+    const double t0 = monotonic_seconds();
     double delta = 0, fn = 0, vrn = 0, prev_delta = 0;
     overlap_and_force(prev_delta, fn, vrn);
     double t_start = -1, t_stop = -1, max_delta = 0, max_tensile = 0;
@@ -76,7 +76,7 @@ struct CollisionScene : Scene {
     std::vector<double> st, sd, sf;
     const int64_t stride = std::max<int64_t>(1, static_cast<int64_t>(tc / dt / 200.0));
     int64_t steps = 0;
-    while (sys.time() < t_end && sys.status() == RunStatus::Ok) {
+    while (sys.time() < t_end && sys.status() == RunOutcome::Ok) {
       sys.step();
       ++steps;
       overlap_and_force(delta, fn, vrn);
@@ -99,7 +99,7 @@ struct CollisionScene : Scene {
       prog.update("collision", t, t / t_end, steps);
       if (t_stop > 0 && t > t_stop + 5 * dt) break;  // separated: the outcome is known
       if (prog.cancelled()) {
-        sys.set_status(RunStatus::Cancelled, "cancelled");
+        sys.set_status(RunOutcome::Cancelled, "cancelled");
         break;
       }
     }
@@ -113,7 +113,7 @@ struct CollisionScene : Scene {
     res.metrics["hertz_max_overlap_m"] =
         std::pow(15.0 * m_eff * vn * vn / (16.0 * E_eff * std::sqrt(r_eff)), 0.4);
     if (record_series) res.series["contact"] = {{"t_s", st}, {"overlap_m", sd}, {"normal_force_N", sf}};
-    finish_result(res, sys, wall_clock() - t0, steps);
+    finish_result(res, sys, monotonic_seconds() - t0, steps);
     return res;
   }
 };

@@ -7,7 +7,7 @@
 #include <numbers>
 #include <thread>
 
-#include "engine/rng.hpp"
+#include "engine/util/rng.hpp"
 #include "engine/scene.hpp"
 
 namespace ss {
@@ -24,17 +24,17 @@ struct FunctionScene : Scene {
   double delay_s = 0;  // wall time a run takes (sleeping), so workers can be caught mid-run
 
   Result run(const RunOptions& opts) override {
-    const double t0 = wall_clock();
+    const double t0 = monotonic_seconds();
     // The sleep stops at SIGTERM (opts.cancel) like a DEM run stops at a step boundary.
-    while (wall_clock() - t0 < delay_s) {
+    while (monotonic_seconds() - t0 < delay_s) {
       if (opts.cancel && opts.cancel->load()) {
         Result res;
-        res.status = RunStatus::Cancelled;
+        res.status = RunOutcome::Cancelled;
         res.reason = "cancelled during delay_s";
-        res.timings["wall_time_s"] = wall_clock() - t0;
+        res.timings["wall_time_s"] = monotonic_seconds() - t0;
         return res;
       }
-      const double left = delay_s - (wall_clock() - t0);
+      const double left = delay_s - (monotonic_seconds() - t0);
       std::this_thread::sleep_for(std::chrono::duration<double>(std::min(0.01, std::max(0.0, left))));
     }
     double y = 0;
@@ -48,12 +48,12 @@ struct FunctionScene : Scene {
     }
     // Optional numerical noise, reproducible from the seed (stands in for DEM replicate spread).
     if (noise_std > 0) {
-      Rng rng(seed * 0x9E3779B97F4A7C15ULL + static_cast<uint64_t>(replicate));
+      Rng rng = Rng::for_scene(seed * 0x9E3779B97F4A7C15ULL + static_cast<uint64_t>(replicate));
       y += noise_std * rng.normal();
     }
     Result res;
     res.metrics["y"] = y;
-    res.timings["wall_time_s"] = wall_clock() - t0;
+    res.timings["wall_time_s"] = monotonic_seconds() - t0;
     res.timings["steps"] = 0;
     res.timings["particles"] = 0;
     res.timings["particle_steps_per_s"] = 0;

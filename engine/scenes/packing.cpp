@@ -41,7 +41,7 @@ struct PackingScene : Scene {
     if (!initial_state.empty()) {
       load_packing_state(initial_state, sys, c.material.rho);
     } else {
-      Rng rng(c.seed);
+      Rng rng = Rng::for_scene(c.seed);
       std::vector<double> radii(static_cast<size_t>(particles));
       for (auto& r : radii) r = 0.5 * rng.uniform(d_min, d_max);
       std::sort(radii.begin(), radii.end(), std::greater<>());
@@ -58,20 +58,20 @@ struct PackingScene : Scene {
     sys.initialize();
     const int64_t total = steps ? *steps : static_cast<int64_t>(std::ceil(settle_time / sys.dt()));
     ProgressReporter prog(opts, sys.particles().size());
-    const double t0 = wall_clock();
+    const double t0 = monotonic_seconds();
     int64_t done = 0;
     const double n = static_cast<double>(sys.particles().size());
-    while (done < total && sys.status() == RunStatus::Ok) {
+    while (done < total && sys.status() == RunOutcome::Ok) {
       const int64_t chunk = std::min<int64_t>(200, total - done);
       done += sys.run(chunk);
       prog.update("settle", sys.time(), static_cast<double>(done) / static_cast<double>(total), done);
       if (prog.cancelled()) {
-        sys.set_status(RunStatus::Cancelled, "cancelled");
+        sys.set_status(RunOutcome::Cancelled, "cancelled");
         break;
       }
       if (!steps && ke_threshold > 0 && sys.kinetic_energy() / n < ke_threshold) break;
     }
-    const double wall = wall_clock() - t0;
+    const double wall = monotonic_seconds() - t0;
     Result res;
     measure(sys, res);
     finish_result(res, sys, wall, done);

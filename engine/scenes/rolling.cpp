@@ -56,14 +56,14 @@ struct RollingScene : Scene {
     const double t_end = max_time > 0 ? max_time : 1.5 * (t_slide + t_roll) + 1000 * dt;
 
     ProgressReporter prog(opts, 1);
-    const double t0 = wall_clock();
+    const double t0 = monotonic_seconds();
     double prev_slip = slip0, prev_v = v0, t_roll_start = slip0 == 0 ? 0.0 : -1, v_roll_start = slip0 == 0 ? v0 : 0;
     double t_stop = -1, x_stop = 0;
     std::vector<double> ts, vs, ws;  // sampled for the series and the deceleration fit
     const int64_t stride = std::max<int64_t>(1, static_cast<int64_t>((t_end / dt) / 2000));
     int64_t steps = 0, after = 0, flips = 0;
     double last_sign = 0;
-    while (sys.status() == RunStatus::Ok) {
+    while (sys.status() == RunOutcome::Ok) {
       if (t_stop < 0 && sys.time() >= t_end) break;
       if (t_stop >= 0 && after >= steps_after_stop) break;
       sys.step();
@@ -94,7 +94,7 @@ struct RollingScene : Scene {
       const double total = t_end / dt + static_cast<double>(steps_after_stop);
       prog.update(t_stop < 0 ? "rolling" : "at rest", t, static_cast<double>(steps) / total, steps);
       if (prog.cancelled()) {
-        sys.set_status(RunStatus::Cancelled, "cancelled");
+        sys.set_status(RunOutcome::Cancelled, "cancelled");
         break;
       }
     }
@@ -122,7 +122,7 @@ struct RollingScene : Scene {
     res.metrics["final_velocity_m_s"] = p.vx[0];
     res.metrics["final_omega_rad_s"] = p.wy[0];
     res.series["motion"] = {{"t_s", ts}, {"vx_m_s", vs}, {"wy_rad_s", ws}};
-    finish_result(res, sys, wall_clock() - t0, steps);
+    finish_result(res, sys, monotonic_seconds() - t0, steps);
     return res;
   }
 };

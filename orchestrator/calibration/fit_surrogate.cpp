@@ -15,6 +15,7 @@
 #include "orchestrator/calibration/nlopt_algorithms.hpp"
 #include "orchestrator/calibration/normalised_box.hpp"
 #include "orchestrator/calibration/surrogate_gp.hpp"
+#include "engine/util/rng.hpp"
 #include "orchestrator/problem.hpp"
 
 namespace ss::calibration {
@@ -118,7 +119,7 @@ double predicted_misfit(const CalibrationSpec& spec, const Models& models, const
 
 // A round's points: the predicted minimum and the bound's minimum where they are new, else a
 // uniform random point; cut to the budget left.
-std::vector<EvalRequest> propose(const FitHistory& h, const Models& models, doe::Rng& rng,
+std::vector<EvalRequest> propose(const FitHistory& h, const Models& models, Rng& rng,
                                  std::vector<std::string>& phases) {
   const auto& spec = h.spec();
   const std::vector<Point> local_starts = {h.units()[h.best_index()]};
@@ -162,7 +163,7 @@ std::string fit_surrogate(FitHistory& h) {
   std::size_t stale = 0, rounds = 0;
   double best = h.best_misfit();
   std::string reason = "max_evaluations reached";
-  doe::Rng rng(doe::mix64(m.seed) + 5);
+  Rng rng = Rng::for_design(mix64(m.seed) + 5);
   while (h.entries().size() < m.max_evaluations) {
     const Models models = fit_models(h, rounds, warm);
     std::vector<std::string> phases;

@@ -38,7 +38,7 @@ struct RunModel::Impl {
   campaign::LocalExecutor executor;
   std::int64_t next_point = 0;
   struct Outcome {
-    db::RunStatus status = db::RunStatus::failed;
+    db::RunState status = db::RunState::failed;
     std::map<std::string, double> metrics;
   };
   std::map<std::string, Outcome> cache;  // by run hash
@@ -58,7 +58,7 @@ struct RunModel::Impl {
     const auto rec = store.get_run(hash);
     if (!rec) return false;
     const auto st = rec->run.status;
-    if (st != db::RunStatus::done && st != db::RunStatus::failed && st != db::RunStatus::unstable)
+    if (st != db::RunState::done && st != db::RunState::failed && st != db::RunState::unstable)
       return false;
     cache[hash] = {st, rec->metrics};
     return true;
@@ -148,7 +148,7 @@ void RunModel::Impl::run(const std::vector<db::PointRun>& to_run) {
   // The calibration goes on: its campaign stays running until the fit ends.
   store.set_campaign_status(campaign_id, db::CampaignStatus::running);
   for (const auto& pr : to_run)
-    if (!load(pr.run_hash)) cache[pr.run_hash] = {db::RunStatus::failed, {}};
+    if (!load(pr.run_hash)) cache[pr.run_hash] = {db::RunState::failed, {}};
 }
 
 // One row per request: each target's metric from its scene's run, NaN where the run failed.
@@ -160,7 +160,7 @@ std::vector<std::vector<double>> RunModel::Impl::target_values(
     for (std::size_t k = 0; k < spec.targets.size(); ++k) {
       const auto& t = spec.targets[k];
       const auto& o = cache.at(hashes[r][t.scene]);
-      if (o.status != db::RunStatus::done) continue;
+      if (o.status != db::RunState::done) continue;
       const auto it = o.metrics.find(t.metric);
       if (it == o.metrics.end()) {
         std::string known;

@@ -11,8 +11,8 @@
 #include "engine/dem/contact_batch.hpp"
 #include "engine/dem/contact_law.hpp"
 #include "engine/generation.hpp"
-#include "engine/rng.hpp"
 #include "engine/dem/system.hpp"
+#include "engine/util/rng.hpp"
 
 using namespace ss;
 
@@ -26,7 +26,7 @@ PairBatch random_batch(size_t n, uint64_t seed) {
   PairBatch b;
   b.resize(n);
   b.n = n;
-  Rng rng(seed);
+  Rng rng = Rng::for_scene(seed);
   for (size_t q = 0; q < n; ++q) {
     b.ri[q] = rng.uniform(5e-6, 15e-6);
     b.rj[q] = rng.uniform(5e-6, 15e-6);
@@ -129,7 +129,7 @@ std::unique_ptr<System> cloud(int threads, double candidate_margin, size_t n, in
   const double L = n > 1000 ? 300e-6 : 150e-6;
   cfg.domain.hi = {L, L, 0};
   auto sys = std::make_unique<System>(cfg);
-  Rng rng(11);
+  Rng rng = Rng::for_scene(11);
   std::vector<double> radii(n);
   for (auto& r : radii) r = rng.uniform(5e-6, 10e-6);
   PlacementRegion reg;
@@ -160,8 +160,8 @@ TEST(BatchKernel, CandidatesMissNoContact) {
   // touched, that contact's force would be missing and the states would part.
   auto full = cloud(1, 1.0, 400, 6000, 150e-6, 1.0);
   auto cand = cloud(1, 0.25, 400, 6000, 150e-6, 1.0);
-  ASSERT_EQ(full->status(), RunStatus::Ok) << full->reason();
-  ASSERT_EQ(cand->status(), RunStatus::Ok) << cand->reason();
+  ASSERT_EQ(full->status(), RunOutcome::Ok) << full->reason();
+  ASSERT_EQ(cand->status(), RunOutcome::Ok) << cand->reason();
   EXPECT_GT(cand->contact_counts().pair_contacts, 100u);
   EXPECT_GT(cand->candidate_filters(), 2 * cand->rebuilds()) << "the filter between rebuilds was not exercised";
   EXPECT_LT(cand->candidate_pairs(), cand->neighbour_entries());
@@ -195,8 +195,8 @@ TEST(BatchKernel, TwoThreadsLoseNoContribution) {
   auto one = cloud(1, 0.25, 2500, steps, 150e-6, 1.0);
   auto two = cloud(2, 0.25, 2500, steps, 150e-6, 1.0);
   auto two_again = cloud(2, 0.25, 2500, steps, 150e-6, 1.0);
-  ASSERT_EQ(one->status(), RunStatus::Ok) << one->reason();
-  ASSERT_EQ(two->status(), RunStatus::Ok) << two->reason();
+  ASSERT_EQ(one->status(), RunOutcome::Ok) << one->reason();
+  ASSERT_EQ(two->status(), RunOutcome::Ok) << two->reason();
   EXPECT_GT(two->contact_counts().pair_contacts, 150u);
   const auto &p = one->particles(), &q = two->particles();
   double dx = 0, dv = 0, vmax = 0;

@@ -70,7 +70,7 @@ void analyse_final_state(json& m, SpreadingRun& run, const SpreadingParams& P,
   m["particles_removed"] = run.particles_removed();
   write_generation(m, record.supply, P);
   write_phases(m, record);
-  const bool state_ok = run.sys().status() == RunStatus::Ok;
+  const bool state_ok = run.sys().status() == RunOutcome::Ok;
   if (P.record_bed && state_ok) m.update(bed_quality_json(census.bed.view(), P));
   if (P.record_segregation && state_ok)
     m.update(d43_profile_json(census.bed.view(), P, record.supply.d43));

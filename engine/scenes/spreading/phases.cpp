@@ -30,7 +30,7 @@ void SpreadingRun::report_progress(const char* phase) {
 }
 
 void SpreadingRun::stop_if_cancelled() {
-  if (progress_.cancelled()) sys_.set_status(RunStatus::Cancelled, "cancelled");
+  if (progress_.cancelled()) sys_.set_status(RunOutcome::Cancelled, "cancelled");
 }
 
 bool SpreadingRun::advance(int64_t n, const char* phase) {
@@ -42,7 +42,7 @@ bool SpreadingRun::advance(int64_t n, const char* phase) {
   snapshots_.take_due(sys_);
   report_progress(phase);
   stop_if_cancelled();
-  return sys_.status() == RunStatus::Ok;
+  return sys_.status() == RunOutcome::Ok;
 }
 
 int64_t SpreadingRun::chunk_to_boundary(int64_t left) const {
@@ -94,13 +94,13 @@ BladeTravel SpreadingRun::start_blade() {
 
 double SpreadingRun::sweep(const BladeTravel& travel, SweepSamplers& samplers) {
   int64_t k = 0;
-  bool ok = sys_.status() == RunStatus::Ok;
+  bool ok = sys_.status() == RunOutcome::Ok;
   while (ok && k < travel.steps) {
     const double np = static_cast<double>(sys_.particles().size());
     sys_.step();
     ++k, ++done_;
     particle_steps_ += np;
-    if (sys_.status() != RunStatus::Ok) break;
+    if (sys_.status() != RunOutcome::Ok) break;
     snapshots_.take_due(sys_);
     const bool last = k == travel.steps;
     samplers.observe(sys_, blade_, blade_front(), last);
@@ -109,7 +109,7 @@ double SpreadingRun::sweep(const BladeTravel& travel, SweepSamplers& samplers) {
       report_progress("spreading");
       stop_if_cancelled();
     }
-    ok = sys_.status() == RunStatus::Ok;
+    ok = sys_.status() == RunOutcome::Ok;
   }
   const double final_front = blade_front();
   // Past the plate's end nothing is left to push; the blade stops and costs nothing more.
@@ -121,13 +121,13 @@ double SpreadingRun::sweep(const BladeTravel& travel, SweepSamplers& samplers) {
 
 void SpreadingRun::settle() {
   const int64_t settle_end = sys_.steps() + settle_steps_;
-  while (sys_.status() == RunStatus::Ok && sys_.steps() < settle_end)
+  while (sys_.status() == RunOutcome::Ok && sys_.steps() < settle_end)
     if (!advance(chunk_to_boundary(settle_end - sys_.steps()), "settle")) break;
 }
 
 void SpreadingRun::begin_analysis() {
   report_progress("analysis");
-  if (sys_.status() == RunStatus::Ok) removal_.remove_from(sys_);
+  if (sys_.status() == RunOutcome::Ok) removal_.remove_from(sys_);
 }
 
 }  // namespace ss

@@ -8,7 +8,7 @@
 
 #include "engine/analysis/segregation.hpp"
 #include "engine/generation.hpp"
-#include "engine/rng.hpp"
+#include "engine/util/rng.hpp"
 
 namespace ss {
 namespace {
@@ -52,13 +52,13 @@ BoxWall plate(const char* name, double x_lo, double x_hi, double z_top) {
 
 std::vector<double> draw_supply_radii(const SpreadingParams& P, const SizeDistribution& powder_um,
                                       uint64_t seed) {
-  Rng rng(seed);
+  Rng rng = Rng::for_scene(seed);
   return draw_radii(P, powder_um, rng);
 }
 
 SupplyPowder generate_supply(const SpreadingParams& P, const SizeDistribution& powder_um,
                              uint64_t seed) {
-  Rng rng(seed);  // one stream: the radii, then the placement
+  Rng rng = Rng::for_scene(seed);  // one stream: the radii, then the placement
   SupplyPowder s;
   s.radii = draw_radii(P, powder_um, rng);
   const double H = P.spreading_height;

@@ -8,6 +8,7 @@
 #include "engine/analysis/segregation.hpp"
 #include "engine/dem/contact_law.hpp"
 #include "engine/scenes/packing_state.hpp"
+#include "engine/util/clock.hpp"
 #include "engine/scenes/spreading/final_analysis.hpp"
 #include "engine/scenes/spreading/phases.hpp"
 #include "engine/scenes/spreading/samplers.hpp"
@@ -25,13 +26,13 @@ constexpr double kMeasuredParticleStepsPerS = 1.6e7;
 // Wall time of each phase since the previous one (timings.phases_s).
 class PhaseClock {
  public:
-  PhaseClock() : start_(wall_clock()), last_(start_) {}
+  PhaseClock() : start_(monotonic_seconds()), last_(start_) {}
   void lap(const char* phase) {
-    const double now = wall_clock();
+    const double now = monotonic_seconds();
     laps_[phase] = now - last_;
     last_ = now;
   }
-  double elapsed() const { return wall_clock() - start_; }
+  double elapsed() const { return monotonic_seconds() - start_; }
   const json& laps() const { return laps_; }
 
  private:
@@ -115,7 +116,7 @@ Result SpreadingScene::run(const RunOptions& opts) {
   Result res;
   run.begin_analysis();
   analyse_final_state(res.metrics, run, p_, {supply, rest, travel, blade_end_x});
-  samplers.write(res, run.sys().status() == RunStatus::Ok);
+  samplers.write(res, run.sys().status() == RunOutcome::Ok);
   clock.lap("analysis");
 
   if (!opts.out_dir.empty()) save_packing_state(opts.out_dir + "/final_state.data", run.sys());
