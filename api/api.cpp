@@ -5,6 +5,7 @@
 #include "api/auth.hpp"
 #include "api/request_checks.hpp"
 #include "api/router.hpp"
+#include "engine/util/clock.hpp"
 
 namespace ss::api {
 
@@ -12,7 +13,7 @@ Api::Api(ApiOptions options, db::Store& store, RunnerControl runner)
     : options_(std::move(options)),
       store_(store),
       runner_(std::move(runner)),
-      started_at_(unix_now()) {}
+      started_at_(unix_seconds()) {}
 
 Response Api::handle(const Request& req) {
   try {

@@ -8,9 +8,9 @@
 
 #include "db/store.hpp"
 #include "orchestrator/calibration/service.hpp"
-#include "orchestrator/campaign_spec.hpp"
-#include "orchestrator/local_executor.hpp"
-#include "orchestrator/scheduler.hpp"
+#include "orchestrator/campaign/campaign_spec.hpp"
+#include "orchestrator/execution/local_executor.hpp"
+#include "orchestrator/execution/scheduler.hpp"
 
 namespace ss::api {
 

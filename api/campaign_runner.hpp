@@ -15,7 +15,7 @@
 #include <thread>
 
 #include "api/store_turn.hpp"
-#include "orchestrator/executor_factory.hpp"
+#include "orchestrator/execution/executor_factory.hpp"
 
 namespace ss::api {
 

@@ -22,7 +22,7 @@
 #include "engine/cli.hpp"
 #include "engine/util/parse_int.hpp"
 #include "orchestrator/cli_util.hpp"
-#include "orchestrator/executor_factory.hpp"
+#include "orchestrator/execution/executor_factory.hpp"
 
 #ifndef SS_WEB_STATIC_DIR
 #define SS_WEB_STATIC_DIR "web_static"

@@ -48,7 +48,4 @@ struct SpecSummary {
 };
 SpecSummary summarise_spec(const json& spec);
 
-// A number, or null where it is not finite (JSON has no NaN or infinity).
-json number_or_null(double v);
-
 }  // namespace ss::api

@@ -10,7 +10,8 @@
 #include "api/handlers.hpp"
 #include "api/request_checks.hpp"
 #include "orchestrator/calibration/service.hpp"
-#include "orchestrator/report.hpp"
+#include "orchestrator/campaign/report.hpp"
+#include "engine/util/json_number.hpp"
 
 namespace ss::api {
 
@@ -43,7 +44,7 @@ json runs_json(Services& s, const db::Campaign& c) {
   for (const auto& row : s.store.campaign_metrics(id)) {
     json& m = metrics[{row.point_index, row.replicate_kind, row.replicate_index}];
     if (m.is_null()) m = json::object();
-    m[row.key] = number_or_null(row.value);
+    m[row.key] = json_number_or_null(row.value);
     keys.insert(row.key);
   }
   json runs = json::array();
@@ -204,7 +205,7 @@ Reply get_run(Services& s, const Call& call) {
   j["wall_time_s"] = run.wall_time_s ? json(*run.wall_time_s) : json(nullptr);
   j["scene"] = json::parse(run.scene_json, nullptr, false);
   json metrics = json::object();
-  for (const auto& [k, v] : rec->metrics) metrics[k] = number_or_null(v);
+  for (const auto& [k, v] : rec->metrics) metrics[k] = json_number_or_null(v);
   json series = json::object();
   for (const auto& [k, text] : rec->series) series[k] = json::parse(text, nullptr, false);
   j["metrics"] = metrics;

@@ -5,7 +5,7 @@
 #include "api/handlers.hpp"
 #include "api/request_checks.hpp"
 #include "orchestrator/calibration/service.hpp"
-#include "orchestrator/campaign_plan.hpp"
+#include "orchestrator/campaign/campaign_plan.hpp"
 #include "orchestrator/sha256.hpp"
 
 namespace ss::api {
@@ -53,7 +53,6 @@ Reply submitted(Services& s, std::int64_t id, bool created) {
 
 }  // namespace
 
-json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 SpecSummary summarise_spec(const json& spec) {
   SpecSummary s;

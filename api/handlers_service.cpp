@@ -4,8 +4,9 @@
 #include "api/handlers.hpp"
 #include "api/openapi.hpp"
 #include "engine/scene.hpp"
-#include "orchestrator/campaign_plan.hpp"
+#include "orchestrator/campaign/campaign_plan.hpp"
 #include "orchestrator/designs/registry.hpp"
+#include "engine/util/clock.hpp"
 
 namespace ss::api {
 
@@ -36,11 +37,6 @@ json preset_use(const std::string& name) {
 
 }  // namespace
 
-double unix_now() {
-  using namespace std::chrono;
-  return duration<double>(system_clock::now().time_since_epoch()).count();
-}
-
 Reply health(Services& s, const Call&) {
   const auto campaigns = s.store.list_campaigns();
   std::int64_t unfinished = 0;
@@ -58,7 +54,7 @@ Reply health(Services& s, const Call&) {
                    {"active_calibration", active_cal ? json(active_cal) : json(nullptr)},
                    {"workers", s.options.workers},
                    {"auth_required", !s.options.token.empty()},
-                   {"uptime_s", unix_now() - s.started_at}}};
+                   {"uptime_s", unix_seconds() - s.started_at}}};
 }
 
 Reply openapi(Services& s, const Call&) { return {.body = openapi_document(s.options.version)}; }

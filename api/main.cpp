@@ -5,8 +5,8 @@
 
 #include "api/cli_serve.hpp"
 #include "engine/cli.hpp"
-#include "orchestrator/cli_calibrate.hpp"
-#include "orchestrator/cli_campaign.hpp"
+#include "orchestrator/calibration/cli_calibrate.hpp"
+#include "orchestrator/campaign/cli_campaign.hpp"
 
 namespace {
 void usage() {

@@ -7,6 +7,7 @@
 
 #include "api/request_checks.hpp"
 #include "api/static_files.hpp"
+#include "engine/util/hex.hpp"
 
 namespace ss::api {
 
@@ -19,11 +20,6 @@ std::vector<std::string> split(const std::string& s, char sep) {
   while (std::getline(in, part, sep)) out.push_back(part);
   if (!s.empty() && s.back() == sep) out.emplace_back();
   return out;
-}
-
-bool is_lower_hex(const std::string& s) {
-  return std::all_of(s.begin(), s.end(),
-                     [](char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'); });
 }
 
 // The pattern's {parameters} taken from `segments` if the path has the pattern's shape:
@@ -77,7 +73,7 @@ Call checked_call(const Route& route, const Request& req, const std::vector<std:
   for (std::size_t i = 0; i < route.path_params.size(); ++i) {
     const PathParam& p = route.path_params[i];
     if (p.kind != PathParam::Kind::sha256_hex) continue;
-    if (args[i].size() != 64 || !is_lower_hex(args[i]))
+    if (args[i].size() != 64 || !is_lowercase_hex(args[i]))
       fail(400, "invalid_id",
            std::string("a ") + p.what + " id is the " + p.what +
                "'s SHA-256 as 64 lowercase hex digits, got " + quote_for_message(args[i]),

@@ -19,11 +19,8 @@ struct Services {
   const ApiOptions& options;
   db::Store& store;
   const RunnerControl& runner;
-  double started_at;  // unix_now() when the API started, for the uptime
+  double started_at;  // unix_seconds() when the API started, for the uptime
 };
-
-// Seconds since the Unix epoch, from the system clock.
-double unix_now();
 
 // A `{name}` segment of a path pattern.
 struct PathParam {

@@ -10,7 +10,7 @@
 #include <cstdlib>
 #include <iostream>
 
-#include "engine/lammps_data.hpp"
+#include "engine/io/lammps_data.hpp"
 #include "engine/scene.hpp"
 #include "engine/scenes/spreading/spreading_scene.hpp"
 #include "engine/util/file_io.hpp"

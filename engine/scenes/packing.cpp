@@ -8,7 +8,7 @@
 #include "engine/generation.hpp"
 #include "engine/scene.hpp"
 #include "engine/scenes/common_presets.hpp"
-#include "engine/lammps_data.hpp"
+#include "engine/io/lammps_data.hpp"
 #include "engine/scenes/packing_state.hpp"
 
 namespace ss {

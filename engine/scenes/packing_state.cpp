@@ -5,7 +5,7 @@
 #include <numbers>
 
 #include "engine/input_error.hpp"
-#include "engine/lammps_data.hpp"
+#include "engine/io/lammps_data.hpp"
 
 namespace ss {
 

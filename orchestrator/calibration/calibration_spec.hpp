@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "engine/input_error.hpp"
-#include "orchestrator/campaign_spec.hpp"
+#include "orchestrator/campaign/campaign_spec.hpp"
 
 namespace ss::calibration {
 

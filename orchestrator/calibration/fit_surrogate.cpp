@@ -16,7 +16,7 @@
 #include "orchestrator/calibration/normalised_box.hpp"
 #include "orchestrator/calibration/surrogate_gp.hpp"
 #include "engine/util/rng.hpp"
-#include "orchestrator/problem.hpp"
+#include "orchestrator/designs/problem.hpp"
 
 namespace ss::calibration {
 

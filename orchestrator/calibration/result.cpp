@@ -2,10 +2,10 @@
 #include "orchestrator/calibration/result.hpp"
 
 #include <cmath>
+#include "engine/util/json_number.hpp"
 
 namespace ss::calibration {
 
-json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 json params_json(const CalibrationSpec& spec, const std::vector<double>& params) {
   json p = json::object();
@@ -16,7 +16,7 @@ json params_json(const CalibrationSpec& spec, const std::vector<double>& params)
 json outputs_json(const CalibrationSpec& spec, const std::vector<double>& outputs) {
   json o = json::object();
   for (std::size_t k = 0; k < spec.targets.size(); ++k)
-    o[spec.targets[k].name] = number_or_null(outputs[k]);
+    o[spec.targets[k].name] = json_number_or_null(outputs[k]);
   return o;
 }
 
@@ -34,9 +34,9 @@ json targets_json(const CalibrationSpec& spec, const CalibrationResult& r) {
       tj["weight"] = 1 / (t.scale * t.scale);
     }
     tj["scene"] = t.scene;
-    tj["replicate_std"] = number_or_null(r.replicate_std[k]);
+    tj["replicate_std"] = json_number_or_null(r.replicate_std[k]);
     tj["effective_sigma"] = r.effective_scale[k];
-    tj["normalised_residual"] = number_or_null(r.residuals[k] / r.effective_scale[k]);
+    tj["normalised_residual"] = json_number_or_null(r.residuals[k] / r.effective_scale[k]);
     targets[t.name] = tj;
   }
   return targets;
@@ -56,7 +56,7 @@ void add_local_analysis(json& j, const CalibrationSpec& spec, const LocalAnalysi
     json crow = json::array(), vrow = json::array(), drow = json::array();
     for (std::size_t k = 0; k < d; ++k) {
       const auto ii = static_cast<Eigen::Index>(i), kk = static_cast<Eigen::Index>(k);
-      crow.push_back(number_or_null(local.correlation(ii, kk)));
+      crow.push_back(json_number_or_null(local.correlation(ii, kk)));
       vrow.push_back(local.covariance(ii, kk));
       drow.push_back(local.directions(kk, ii));  // direction i, over the parameters
     }
@@ -82,7 +82,7 @@ json history_json(const CalibrationSpec& spec, const std::vector<Evaluation>& hi
                     {"phase", e.phase},
                     {"params", params_json(spec, e.params)},
                     {"outputs", outputs_json(spec, e.outputs)},
-                    {"misfit", number_or_null(e.misfit)},
+                    {"misfit", json_number_or_null(e.misfit)},
                     {"replicate", e.replicate}});
   }
   return hist;
@@ -99,7 +99,7 @@ json CalibrationResult::to_json(const CalibrationSpec& spec) const {
     const auto& n = spec.free[i].name();
     const auto ii = static_cast<Eigen::Index>(i);
     bestj[n] = best[i];
-    unc[n] = number_or_null(local.std[ii]);
+    unc[n] = json_number_or_null(local.std[ii]);
     ident[n] = static_cast<bool>(local.identifiable[i]);
   }
   j["best"] = bestj;
@@ -107,7 +107,7 @@ json CalibrationResult::to_json(const CalibrationSpec& spec) const {
   j["uncertainty"] = unc;
   j["identifiable"] = ident;
   j["evaluations"] = history.size();
-  j["misfit"] = number_or_null(misfit);
+  j["misfit"] = json_number_or_null(misfit);
   j["outputs"] = outputs_json(spec, outputs);
   j["targets"] = targets_json(spec, *this);
   add_local_analysis(j, spec, local);

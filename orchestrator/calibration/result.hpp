@@ -43,7 +43,5 @@ struct CalibrationResult {
 json params_json(const CalibrationSpec& spec, const std::vector<double>& params);
 json outputs_json(const CalibrationSpec& spec, const std::vector<double>& outputs);
 
-// v, or null where it is not finite (JSON has no NaN).
-json number_or_null(double v);
 
 }  // namespace ss::calibration

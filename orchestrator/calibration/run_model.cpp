@@ -10,8 +10,8 @@
 
 #include "engine/scene.hpp"
 #include "orchestrator/calibration/normalised_box.hpp"
-#include "orchestrator/campaign_plan.hpp"
-#include "orchestrator/local_executor.hpp"
+#include "orchestrator/campaign/campaign_plan.hpp"
+#include "orchestrator/execution/local_executor.hpp"
 
 namespace ss::calibration {
 

@@ -15,7 +15,7 @@
 #include "db/store.hpp"
 #include "orchestrator/calibration/calibration_spec.hpp"
 #include "orchestrator/calibration/target_model.hpp"
-#include "orchestrator/scheduler.hpp"
+#include "orchestrator/execution/scheduler.hpp"
 
 namespace ss::calibration {
 

@@ -6,8 +6,9 @@
 #include <cmath>
 #include <limits>
 
-#include "orchestrator/campaign_plan.hpp"
+#include "orchestrator/campaign/campaign_plan.hpp"
 #include "orchestrator/sha256.hpp"
+#include "engine/util/json_number.hpp"
 
 namespace ss::calibration {
 
@@ -155,7 +156,7 @@ json calibration_json(db::Store& store, std::int64_t id, bool with_history) {
             {"created_at", c->created_at},
             {"updated_at", c->updated_at},
             {"evaluations", evals.size()},
-            {"best_misfit", number_or_null(best)}};
+            {"best_misfit", json_number_or_null(best)}};
   j["campaign_id"] = c->campaign_id ? json(*c->campaign_id) : json(nullptr);
   j["result"] = c->result_json ? json::parse(*c->result_json) : json(nullptr);
   if (with_history) {

@@ -9,7 +9,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "orchestrator/problem.hpp"
+#include "orchestrator/designs/problem.hpp"
 
 namespace ss::calibration {
 

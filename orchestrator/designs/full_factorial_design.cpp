@@ -1,7 +1,7 @@
 // The full_factorial design: every combination of the factors' levels. Its analysis gives main
 // effects, their noise from the replicates, and the share of the variance left to interactions.
-#include "orchestrator/analyze_factorial.hpp"
-#include "orchestrator/campaign_plan.hpp"
+#include "orchestrator/sensitivity/analyze_factorial.hpp"
+#include "orchestrator/campaign/campaign_plan.hpp"
 #include "orchestrator/designs/design_entries.hpp"
 #include "orchestrator/designs/full_factorial_sampler.hpp"
 

@@ -1,7 +1,7 @@
 #pragma once
 // Full factorial over each factor's discrete levels.
 
-#include "orchestrator/problem.hpp"
+#include "orchestrator/designs/problem.hpp"
 
 namespace ss::doe {
 

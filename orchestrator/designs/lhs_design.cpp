@@ -3,8 +3,8 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "orchestrator/analyze_regression.hpp"
-#include "orchestrator/campaign_plan.hpp"
+#include "orchestrator/sensitivity/analyze_regression.hpp"
+#include "orchestrator/campaign/campaign_plan.hpp"
 #include "orchestrator/designs/design_entries.hpp"
 #include "orchestrator/designs/lhs_sampler.hpp"
 

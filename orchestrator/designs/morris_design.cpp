@@ -1,9 +1,10 @@
 // The morris design: r elementary-effects trajectories of D + 1 points on a grid of `levels`
 // levels. Its analysis gives mu, mu_star (with a bootstrap confidence interval) and sigma.
-#include "orchestrator/analyze_morris.hpp"
-#include "orchestrator/campaign_plan.hpp"
+#include "orchestrator/sensitivity/analyze_morris.hpp"
+#include "orchestrator/campaign/campaign_plan.hpp"
 #include "orchestrator/designs/design_entries.hpp"
 #include "orchestrator/designs/morris_sampler.hpp"
+#include "engine/util/json_number.hpp"
 
 namespace ss::campaign {
 
@@ -24,10 +25,10 @@ json analyse(const CampaignPlan& plan, const PointValues& values, const std::str
   const auto r = sa::analyze_morris(plan.problem, *plan.morris, y, plan.spec.design.seed);
   json m = json::object();
   for (std::size_t i = 0; i < r.names.size(); ++i)
-    m[r.names[i]] = {{"mu", number_or_null(r.mu[i])},
-                     {"mu_star", number_or_null(r.mu_star[i])},
-                     {"mu_star_conf", number_or_null(r.mu_star_conf[i])},
-                     {"sigma", number_or_null(r.sigma[i])}};
+    m[r.names[i]] = {{"mu", json_number_or_null(r.mu[i])},
+                     {"mu_star", json_number_or_null(r.mu_star[i])},
+                     {"mu_star_conf", json_number_or_null(r.mu_star_conf[i])},
+                     {"sigma", json_number_or_null(r.sigma[i])}};
   return m;
 }
 

@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "orchestrator/problem.hpp"
+#include "orchestrator/designs/problem.hpp"
 
 namespace ss::doe {
 

@@ -1,9 +1,10 @@
 // The oat design: the reference run, then each factor's levels with every other factor at the
 // base scene's value. Its analysis compares each level with the reference and its noise.
-#include "orchestrator/analyze_oat.hpp"
-#include "orchestrator/campaign_plan.hpp"
+#include "orchestrator/sensitivity/analyze_oat.hpp"
+#include "orchestrator/campaign/campaign_plan.hpp"
 #include "orchestrator/designs/design_entries.hpp"
 #include "orchestrator/designs/oat_sampler.hpp"
+#include "engine/util/statistics.hpp"
 
 namespace ss::campaign {
 
@@ -41,7 +42,7 @@ json analyse(const CampaignPlan& plan, const PointValues& values, const std::str
     y.push_back(values[k]);
   }
   const bool noise_known = values[0].size() >= 2;
-  const double noise = stdev(values[0]);
+  const double noise = sample_stdev(values[0]);
   const auto res = sa::analyze_oat(plan.problem, reduced, y, noise);
   json out = json::object();
   for (const auto& f : res.factors) {

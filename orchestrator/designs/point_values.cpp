@@ -2,20 +2,9 @@
 #include "orchestrator/designs/point_values.hpp"
 
 #include <cmath>
+#include "engine/util/statistics.hpp"
 
 namespace ss::campaign {
-
-double stdev(const std::vector<double>& v) {
-  if (v.size() < 2) return 0;
-  double m = 0;
-  for (double x : v) m += x;
-  m /= static_cast<double>(v.size());
-  double s = 0;
-  for (double x : v) s += (x - m) * (x - m);
-  return std::sqrt(s / static_cast<double>(v.size() - 1));
-}
-
-json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 Pooled pooled(const std::vector<std::vector<double>>& groups) {
   Pooled p;
@@ -23,7 +12,7 @@ Pooled pooled(const std::vector<std::vector<double>>& groups) {
   std::size_t dof = 0;
   for (const auto& g : groups) {
     if (g.size() < 2) continue;
-    const double s = stdev(g);
+    const double s = sample_stdev(g);
     ss += static_cast<double>(g.size() - 1) * s * s;
     dof += g.size() - 1;
     p.runs += g.size();

@@ -10,11 +10,7 @@ namespace ss::campaign {
 
 using PointValues = std::vector<std::vector<double>>;  // per design point, its finite values
 
-// Sample standard deviation; 0 below 2 values.
-double stdev(const std::vector<double>& v);
 
-// v, or null where it is not finite (JSON has no NaN).
-json number_or_null(double v);
 
 // Pooled standard deviation of groups of repeated values: sqrt(sum (n_g - 1) s_g^2 /
 // sum (n_g - 1)) over the groups with at least 2 values; runs = 0 if there are none.

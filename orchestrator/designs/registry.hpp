@@ -10,9 +10,9 @@
 #include <vector>
 
 #include "engine/input_error.hpp"
-#include "orchestrator/campaign_spec.hpp"
+#include "orchestrator/campaign/campaign_spec.hpp"
 #include "orchestrator/designs/point_values.hpp"
-#include "orchestrator/problem.hpp"
+#include "orchestrator/designs/problem.hpp"
 
 namespace ss::campaign {
 

@@ -1,9 +1,10 @@
 // The sobol design: Saltelli sampling, N (D + 2) points. Its analysis gives first-order and
 // total Sobol indices with bootstrap confidence intervals.
-#include "orchestrator/analyze_sobol.hpp"
-#include "orchestrator/campaign_plan.hpp"
+#include "orchestrator/sensitivity/analyze_sobol.hpp"
+#include "orchestrator/campaign/campaign_plan.hpp"
 #include "orchestrator/designs/design_entries.hpp"
 #include "orchestrator/designs/sobol_sampler.hpp"
+#include "engine/util/json_number.hpp"
 
 namespace ss::campaign {
 
@@ -24,10 +25,10 @@ json analyse(const CampaignPlan& plan, const PointValues& values, const std::str
   const auto r = sa::analyze_sobol(plan.problem, *plan.sobol, y, plan.spec.design.seed);
   json m = json::object();
   for (std::size_t i = 0; i < r.names.size(); ++i)
-    m[r.names[i]] = {{"S1", number_or_null(r.S1[i])},
-                     {"S1_conf", number_or_null(r.S1_conf[i])},
-                     {"ST", number_or_null(r.ST[i])},
-                     {"ST_conf", number_or_null(r.ST_conf[i])}};
+    m[r.names[i]] = {{"S1", json_number_or_null(r.S1[i])},
+                     {"S1_conf", json_number_or_null(r.S1_conf[i])},
+                     {"ST", json_number_or_null(r.ST[i])},
+                     {"ST_conf", json_number_or_null(r.ST_conf[i])}};
   return m;
 }
 

@@ -5,7 +5,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "orchestrator/sobol_sequence.hpp"
+#include "orchestrator/designs/sobol_sequence.hpp"
 
 namespace ss::doe {
 

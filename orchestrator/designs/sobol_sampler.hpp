@@ -9,7 +9,7 @@
 
 #include <cstdint>
 
-#include "orchestrator/problem.hpp"
+#include "orchestrator/designs/problem.hpp"
 
 namespace ss::doe {
 

@@ -8,7 +8,7 @@
 #include <sstream>
 
 #include "engine/input_error.hpp"
-#include "engine/lammps_data.hpp"
+#include "engine/io/lammps_data.hpp"
 #include "engine/util/rng.hpp"
 
 namespace ss {

@@ -91,7 +91,7 @@ TEST(SceneInput, SurfaceEnergyIsScaledWithModulus) {
 
 #include <unistd.h>
 
-#include "engine/lammps_data.hpp"
+#include "engine/io/lammps_data.hpp"
 
 TEST(SceneInput, InitialStateBoxMustMatchThePeriodicBox) {
   // A 100 x 100 um periodic state: the scene must state the same periodic lengths.

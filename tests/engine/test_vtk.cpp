@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/vtk_writer.hpp"
+#include "engine/io/vtk_writer.hpp"
 
 using namespace ss;
 

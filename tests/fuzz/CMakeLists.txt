@@ -16,25 +16,20 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 # never run while parsing (the DEM kernel, generation, analysis) plain, so the build stays short.
 set(SS_FUZZ_FLAGS -O1 -g -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,address,undefined
                   -fno-sanitize-recover=undefined)
-set(SS_FUZZ_PARSER_SOURCES
-  ${SS_ROOT}/engine/cli.cpp ${SS_ROOT}/engine/fault_injection.cpp
-  ${SS_ROOT}/engine/input_error.cpp ${SS_ROOT}/engine/lammps_data.cpp ${SS_ROOT}/engine/scene.cpp
-  ${SS_ROOT}/engine/size_distribution.cpp ${SS_ROOT}/engine/vtk_writer.cpp
-  ${SS_ROOT}/orchestrator/campaign_spec.cpp
-  ${SS_ROOT}/orchestrator/calibration/calibration_spec.cpp ${SS_ROOT}/orchestrator/sha256.cpp
-  ${SS_ROOT}/engine/run_outcome.cpp)
-# The shared layer (file reading and JSON text among it) and the worker protocol cli.cpp uses.
-file(GLOB SS_FUZZ_SHARED CONFIGURE_DEPENDS ${SS_ROOT}/engine/util/*.cpp ${SS_ROOT}/engine/worker/*.cpp)
-list(APPEND SS_FUZZ_PARSER_SOURCES ${SS_FUZZ_SHARED})
-# The design registry the campaign parser reads, with what its entries call.
-file(GLOB SS_FUZZ_DESIGNS CONFIGURE_DEPENDS ${SS_ROOT}/orchestrator/designs/*.cpp)
-list(APPEND SS_FUZZ_PARSER_SOURCES ${SS_FUZZ_DESIGNS})
+# The parsers: the engine's top-level files (CLI, scene, input checks, material, generation)
+# with its readers and writers, every scene, the shared layer and worker protocol; the campaign
+# and calibration parsers with the design registry they read.
+file(GLOB SS_FUZZ_PARSER_SOURCES CONFIGURE_DEPENDS
+     ${SS_ROOT}/engine/*.cpp ${SS_ROOT}/engine/io/*.cpp ${SS_ROOT}/engine/util/*.cpp
+     ${SS_ROOT}/engine/worker/*.cpp ${SS_ROOT}/orchestrator/designs/*.cpp)
+list(APPEND SS_FUZZ_PARSER_SOURCES
+     ${SS_ROOT}/orchestrator/campaign/campaign_spec.cpp
+     ${SS_ROOT}/orchestrator/calibration/calibration_spec.cpp ${SS_ROOT}/orchestrator/sha256.cpp)
 file(GLOB_RECURSE SS_FUZZ_SCENES CONFIGURE_DEPENDS ${SS_ROOT}/engine/scenes/*.cpp)
-file(GLOB SS_FUZZ_SUPPORT_SOURCES CONFIGURE_DEPENDS ${SS_ROOT}/engine/analysis/*.cpp ${SS_ROOT}/engine/dem/*.cpp)
-list(APPEND SS_FUZZ_SUPPORT_SOURCES ${SS_ROOT}/engine/generation.cpp
-     ${SS_ROOT}/engine/material.cpp)
-file(GLOB SS_FUZZ_ANALYSERS CONFIGURE_DEPENDS ${SS_ROOT}/orchestrator/analyze_*.cpp)
-list(APPEND SS_FUZZ_SUPPORT_SOURCES ${SS_FUZZ_ANALYSERS} ${SS_ROOT}/orchestrator/sobol_sequence.cpp)
+# Linked, never run while parsing: the DEM kernel, the analysis and the sensitivity analysers
+# the design registry's entries call.
+file(GLOB SS_FUZZ_SUPPORT_SOURCES CONFIGURE_DEPENDS ${SS_ROOT}/engine/analysis/*.cpp
+     ${SS_ROOT}/engine/dem/*.cpp ${SS_ROOT}/orchestrator/sensitivity/*.cpp)
 
 add_library(ss_fuzz_support STATIC ${SS_FUZZ_SUPPORT_SOURCES})
 target_include_directories(ss_fuzz_support PUBLIC ${SS_ROOT})

@@ -1,5 +1,5 @@
 // Campaign files and POST /api/campaigns bodies: ss::campaign::parse_campaign_spec.
-#include "orchestrator/campaign_spec.hpp"
+#include "orchestrator/campaign/campaign_spec.hpp"
 #include "tests/fuzz/fuzz_common.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -3,7 +3,7 @@
 #include <cstring>
 
 #include "engine/input_error.hpp"
-#include "engine/lammps_data.hpp"
+#include "engine/io/lammps_data.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);

@@ -21,11 +21,11 @@
 #include <sstream>
 #include <thread>
 
-#include "orchestrator/campaign_plan.hpp"
-#include "orchestrator/local_executor.hpp"
-#include "orchestrator/report.hpp"
-#include "orchestrator/scheduler.hpp"
-#include "orchestrator/test_functions.hpp"
+#include "orchestrator/campaign/campaign_plan.hpp"
+#include "orchestrator/execution/local_executor.hpp"
+#include "orchestrator/campaign/report.hpp"
+#include "orchestrator/execution/scheduler.hpp"
+#include "tests/orchestrator/closed_form_functions.hpp"
 #include "tests/temp_dir.hpp"
 
 using namespace ss;

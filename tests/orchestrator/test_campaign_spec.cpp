@@ -9,7 +9,7 @@
 #include <set>
 
 #include "engine/scene.hpp"
-#include "orchestrator/campaign_plan.hpp"
+#include "orchestrator/campaign/campaign_plan.hpp"
 #include "orchestrator/sha256.hpp"
 
 using namespace ss;

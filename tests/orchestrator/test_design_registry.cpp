@@ -6,9 +6,9 @@
 
 #include <set>
 
-#include "orchestrator/campaign_plan.hpp"
+#include "orchestrator/campaign/campaign_plan.hpp"
 #include "orchestrator/designs/registry.hpp"
-#include "orchestrator/report.hpp"
+#include "orchestrator/campaign/report.hpp"
 
 using namespace ss;
 using namespace ss::campaign;

@@ -10,7 +10,7 @@
 #include "orchestrator/designs/morris_sampler.hpp"
 #include "orchestrator/designs/oat_sampler.hpp"
 #include "orchestrator/designs/sobol_sampler.hpp"
-#include "orchestrator/sobol_sequence.hpp"
+#include "orchestrator/designs/sobol_sequence.hpp"
 
 using namespace ss::doe;
 

@@ -4,8 +4,8 @@
 
 #include <cmath>
 
-#include "orchestrator/campaign_plan.hpp"
-#include "orchestrator/report.hpp"
+#include "orchestrator/campaign/campaign_plan.hpp"
+#include "orchestrator/campaign/report.hpp"
 
 using namespace ss;
 using namespace ss::campaign;

@@ -9,10 +9,10 @@
 #include <filesystem>
 #include <fstream>
 
-#include "orchestrator/campaign_plan.hpp"
-#include "orchestrator/campaign_spec.hpp"
-#include "orchestrator/local_executor.hpp"
-#include "orchestrator/scheduler.hpp"
+#include "orchestrator/campaign/campaign_plan.hpp"
+#include "orchestrator/campaign/campaign_spec.hpp"
+#include "orchestrator/execution/local_executor.hpp"
+#include "orchestrator/execution/scheduler.hpp"
 #include "tests/temp_dir.hpp"
 
 using namespace ss;

@@ -6,14 +6,14 @@
 #include <numbers>
 
 #include "engine/util/statistics.hpp"
-#include "orchestrator/analyze_factorial.hpp"
-#include "orchestrator/analyze_morris.hpp"
-#include "orchestrator/analyze_regression.hpp"
+#include "orchestrator/sensitivity/analyze_factorial.hpp"
+#include "orchestrator/sensitivity/analyze_morris.hpp"
+#include "orchestrator/sensitivity/analyze_regression.hpp"
 #include "orchestrator/designs/full_factorial_sampler.hpp"
 #include "orchestrator/designs/lhs_sampler.hpp"
-#include "orchestrator/analyze_oat.hpp"
-#include "orchestrator/analyze_sobol.hpp"
-#include "orchestrator/test_functions.hpp"
+#include "orchestrator/sensitivity/analyze_oat.hpp"
+#include "orchestrator/sensitivity/analyze_sobol.hpp"
+#include "tests/orchestrator/closed_form_functions.hpp"
 
 using namespace ss;
 

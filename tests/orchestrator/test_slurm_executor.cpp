@@ -14,11 +14,11 @@
 #include <sstream>
 
 #include "engine/input_error.hpp"
-#include "orchestrator/campaign_plan.hpp"
-#include "orchestrator/executor_factory.hpp"
-#include "orchestrator/local_executor.hpp"
-#include "orchestrator/scheduler.hpp"
-#include "orchestrator/slurm_executor.hpp"
+#include "orchestrator/campaign/campaign_plan.hpp"
+#include "orchestrator/execution/executor_factory.hpp"
+#include "orchestrator/execution/local_executor.hpp"
+#include "orchestrator/execution/scheduler.hpp"
+#include "orchestrator/execution/slurm_executor.hpp"
 
 using namespace ss;
 using namespace ss::campaign;

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "engine/scene.hpp"
-#include "engine/vtk_writer.hpp"
+#include "engine/io/vtk_writer.hpp"
 
 namespace ss {
 
