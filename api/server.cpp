@@ -1,3 +1,5 @@
+// The HTTP server: cpp-httplib with request deadlines, framing checks before routing, and the
+// API's error shape for httplib's own refusals; every request goes to Api::handle.
 #include "api/server.hpp"
 
 #include <arpa/inet.h>
@@ -203,6 +205,132 @@ struct Server::Impl {
   DeadlineHttpServer http;
 };
 
+namespace {
+
+using HandlerResponse = httplib::Server::HandlerResponse;
+
+// The API's answer to one request httplib has read.
+void forward_to_api(Api& api, const httplib::Request& req, httplib::Response& res) {
+  DeadlineHttpServer::request_read();
+  Request r;
+  r.method = req.method;
+  r.path = req.path;
+  r.raw_target = req.target;
+  for (const auto& [k, v] : req.params) r.query.emplace(k, v);
+  for (const auto& [k, v] : req.headers) r.headers.emplace(lower(k), v);  // first one wins
+  r.body = req.body;
+  const Response out = api.handle(r);
+  res.status = out.status;
+  for (const auto& [k, v] : out.headers) res.set_header(k, v);
+  if (out.status != 204 && out.status != 304) res.set_content(out.body, out.content_type);
+  security_headers(req.path, res);
+}
+
+// A request refused before routing, in the API's error shape; the connection is closed
+// because its body (if any) was not read.
+HandlerResponse refuse_and_close(const httplib::Request& req, httplib::Response& res, int status,
+                                 const std::string& code, const std::string& message) {
+  const Response e = error_response(status, code, message);
+  res.status = status;
+  res.set_header("Connection", "close");
+  res.set_content(e.body, e.content_type);
+  security_headers(req.path, res);
+  return HandlerResponse::Handled;
+}
+
+// Checks on a request's framing and encoding before httplib reads its body; answers the
+// body-less requests httplib would otherwise wait on.
+HandlerResponse before_routing(Api& api, const httplib::Request& req, httplib::Response& res) {
+  // httplib compresses with brotli at quality 11 when a client accepts it, which takes tens
+  // of seconds on Plotly's 4.8 MB bundle; gzip takes a fraction of a second. The request is a
+  // local object of httplib's (not const), so dropping `br` from it here is well defined.
+  auto& headers = const_cast<httplib::Headers&>(req.headers);
+  if (const auto it = headers.find("Accept-Encoding"); it != headers.end()) {
+    const bool gzip = it->second.find("gzip") != std::string::npos;
+    headers.erase("Accept-Encoding");
+    if (gzip) headers.emplace("Accept-Encoding", "gzip");
+  }
+  // httplib 0.11 applies its payload limit to Content-Length bodies only and would buffer a
+  // chunked one of any size: bodies must come with their length (fetch and curl do that).
+  if (req.has_header("Transfer-Encoding"))
+    return refuse_and_close(req, res, 411, "length_required",
+                            "send the body with Content-Length; chunked request "
+                            "bodies are not accepted");
+  // Two different lengths leave the body's end ambiguous (RFC 9112 6.3: request smuggling).
+  if (req.get_header_value_count("Content-Length") > 1) {
+    const auto range = req.headers.equal_range("Content-Length");
+    for (auto it = range.first; it != range.second; ++it) {
+      if (it->second == range.first->second) continue;
+      return refuse_and_close(req, res, 400, "bad_request",
+                              "the request has Content-Length headers that disagree");
+    }
+  }
+  // httplib would inflate a gzip or deflate body (a small upload can expand without bound);
+  // the API's bodies are small JSON, so only uncompressed ones are taken.
+  if (const auto enc = lower(req.get_header_value("Content-Encoding"));
+      !enc.empty() && enc != "identity")
+    return refuse_and_close(req, res, 415, "unsupported_encoding",
+                            "Content-Encoding '" + enc.substr(0, 40) +
+                                "' is not accepted; send the body uncompressed");
+  // A request without Content-Length or Transfer-Encoding has no body (RFC 9112 6.3), but
+  // httplib would wait for one until its read timeout: answer those before it tries.
+  const bool may_have_body = req.method == "POST" || req.method == "PUT" ||
+                             req.method == "PATCH" || req.method == "DELETE";
+  if (!may_have_body || req.has_header("Content-Length")) return HandlerResponse::Unhandled;
+  forward_to_api(api, req, res);
+  return HandlerResponse::Handled;
+}
+
+// httplib's own refusals (empty body) in the API's error shape.
+HandlerResponse answer_http_error(const httplib::Request& req, httplib::Response& res,
+                                  std::size_t max_body) {
+  if (!res.body.empty()) return HandlerResponse::Unhandled;  // Api's own
+  static const std::set<std::string> known = {"GET",   "HEAD",   "POST",   "PUT",
+                                              "PATCH", "DELETE", "OPTIONS"};
+  if (res.status == 400 && (req.method == "TRACE" || req.method == "CONNECT")) {
+    res.status = 405;
+    res.set_header("Allow", "GET, HEAD, POST, OPTIONS");
+    const Response e = error_response(405, "method_not_allowed",
+                                      req.method + " is not served here; use GET or POST");
+    res.set_content(e.body, e.content_type);
+    security_headers(req.path, res);
+    return HandlerResponse::Handled;
+  }
+  if (res.status == 400 && !req.method.empty() && !known.count(req.method)) {
+    // httplib refuses a method it does not know before it reads the path.
+    const Response e = error_response(400, "bad_request",
+                                      "the request line could not be read: unknown method '" +
+                                          req.method.substr(0, 20) +
+                                          "' (use GET, POST, ...) or a malformed line");
+    res.set_content(e.body, e.content_type);
+    security_headers(req.path, res);
+    return HandlerResponse::Handled;
+  }
+  const auto [code, message] = describe_status(res.status, max_body);
+  const Response e = error_response(res.status, code, message);
+  res.set_content(e.body, e.content_type);
+  security_headers(req.path, res);
+  return HandlerResponse::Handled;
+}
+
+// An exception out of a handler: 500 with its message.
+void answer_exception(const httplib::Request& req, httplib::Response& res,
+                      std::exception_ptr ep) {
+  std::string what = "unknown error";
+  try {
+    if (ep) std::rethrow_exception(ep);
+  } catch (const std::exception& e) {
+    what = e.what();
+  } catch (...) {
+  }
+  const Response e = error_response(500, "internal_error", what);
+  res.status = 500;
+  res.set_content(e.body, e.content_type);
+  security_headers(req.path, res);
+}
+
+}  // namespace
+
 Server::Server(ServerOptions options, Api& api)
     : options_(std::move(options)) {
   if (!(options_.request_timeout_s > 0 && options_.request_timeout_s <= 3600))
@@ -227,77 +355,10 @@ Server::Server(ServerOptions options, Api& api)
     DeadlineHttpServer::response_written();  // httplib logs after writing the response
   });
   const auto handler = [&api](const httplib::Request& req, httplib::Response& res) {
-    DeadlineHttpServer::request_read();
-    Request r;
-    r.method = req.method;
-    r.path = req.path;
-    r.raw_target = req.target;
-    for (const auto& [k, v] : req.params) r.query.emplace(k, v);
-    for (const auto& [k, v] : req.headers) r.headers.emplace(lower(k), v);  // first one wins
-    r.body = req.body;
-    const Response out = api.handle(r);
-    res.status = out.status;
-    for (const auto& [k, v] : out.headers) res.set_header(k, v);
-    if (out.status != 204 && out.status != 304) res.set_content(out.body, out.content_type);
-    security_headers(req.path, res);
+    forward_to_api(api, req, res);
   };
-  // A request without Content-Length or Transfer-Encoding has no body (RFC 9112 6.3), but
-  // httplib would wait for one until its read timeout: answer those before it tries.
-  http.set_pre_routing_handler([handler](const httplib::Request& req, httplib::Response& res) {
-    // httplib compresses with brotli at quality 11 when a client accepts it, which takes tens
-    // of seconds on Plotly's 4.8 MB bundle; gzip takes a fraction of a second. The request is a
-    // local object of httplib's (not const), so dropping `br` from it here is well defined.
-    auto& headers = const_cast<httplib::Headers&>(req.headers);
-    if (const auto it = headers.find("Accept-Encoding"); it != headers.end()) {
-      const bool gzip = it->second.find("gzip") != std::string::npos;
-      headers.erase("Accept-Encoding");
-      if (gzip) headers.emplace("Accept-Encoding", "gzip");
-    }
-    // httplib 0.11 applies its payload limit to Content-Length bodies only and would buffer a
-    // chunked one of any size: bodies must come with their length (fetch and curl do that).
-    if (req.has_header("Transfer-Encoding")) {
-      const Response e = error_response(411, "length_required",
-                                        "send the body with Content-Length; chunked request "
-                                        "bodies are not accepted");
-      res.status = 411;
-      res.set_header("Connection", "close");
-      res.set_content(e.body, e.content_type);
-      security_headers(req.path, res);
-      return httplib::Server::HandlerResponse::Handled;
-    }
-    // Two different lengths leave the body's end ambiguous (RFC 9112 6.3: request smuggling).
-    if (req.get_header_value_count("Content-Length") > 1) {
-      const auto range = req.headers.equal_range("Content-Length");
-      for (auto it = range.first; it != range.second; ++it) {
-        if (it->second == range.first->second) continue;
-        const Response e = error_response(400, "bad_request",
-                                          "the request has Content-Length headers that disagree");
-        res.status = 400;
-        res.set_header("Connection", "close");
-        res.set_content(e.body, e.content_type);
-        security_headers(req.path, res);
-        return httplib::Server::HandlerResponse::Handled;
-      }
-    }
-    // httplib would inflate a gzip or deflate body (a small upload can expand without bound);
-    // the API's bodies are small JSON, so only uncompressed ones are taken.
-    if (const auto enc = lower(req.get_header_value("Content-Encoding"));
-        !enc.empty() && enc != "identity") {
-      const Response e = error_response(415, "unsupported_encoding",
-                                        "Content-Encoding '" + enc.substr(0, 40) +
-                                            "' is not accepted; send the body uncompressed");
-      res.status = 415;
-      res.set_header("Connection", "close");
-      res.set_content(e.body, e.content_type);
-      security_headers(req.path, res);
-      return httplib::Server::HandlerResponse::Handled;
-    }
-    const bool may_have_body = req.method == "POST" || req.method == "PUT" ||
-                               req.method == "PATCH" || req.method == "DELETE";
-    if (!may_have_body || req.has_header("Content-Length"))
-      return httplib::Server::HandlerResponse::Unhandled;
-    handler(req, res);
-    return httplib::Server::HandlerResponse::Handled;
+  http.set_pre_routing_handler([&api](const httplib::Request& req, httplib::Response& res) {
+    return before_routing(api, req, res);
   });
   // Every path, every method: Api does the routing (and answers 404/405 itself).
   const std::string any = R"([\s\S]*)";
@@ -307,51 +368,11 @@ Server::Server(ServerOptions options, Api& api)
   http.Patch(any, handler);
   http.Delete(any, handler);
   http.Options(any, handler);
-
   http.set_error_handler(httplib::Server::HandlerWithResponse(
       [max_body](const httplib::Request& req, httplib::Response& res) {
-        if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;  // Api's own
-        static const std::set<std::string> known = {"GET",   "HEAD",   "POST",   "PUT",
-                                                    "PATCH", "DELETE", "OPTIONS"};
-        if (res.status == 400 && (req.method == "TRACE" || req.method == "CONNECT")) {
-          res.status = 405;
-          res.set_header("Allow", "GET, HEAD, POST, OPTIONS");
-          const Response e = error_response(405, "method_not_allowed",
-                                            req.method + " is not served here; use GET or POST");
-          res.set_content(e.body, e.content_type);
-          security_headers(req.path, res);
-          return httplib::Server::HandlerResponse::Handled;
-        }
-        if (res.status == 400 && !req.method.empty() && !known.count(req.method)) {
-          // httplib refuses a method it does not know before it reads the path.
-          const Response e = error_response(400, "bad_request",
-                                            "the request line could not be read: unknown method '" +
-                                                req.method.substr(0, 20) +
-                                                "' (use GET, POST, ...) or a malformed line");
-          res.set_content(e.body, e.content_type);
-          security_headers(req.path, res);
-          return httplib::Server::HandlerResponse::Handled;
-        }
-        const auto [code, message] = describe_status(res.status, max_body);
-        const Response e = error_response(res.status, code, message);
-        res.set_content(e.body, e.content_type);
-        security_headers(req.path, res);
-        return httplib::Server::HandlerResponse::Handled;
+        return answer_http_error(req, res, max_body);
       }));
-  http.set_exception_handler(
-      [](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
-        std::string what = "unknown error";
-        try {
-          if (ep) std::rethrow_exception(ep);
-        } catch (const std::exception& e) {
-          what = e.what();
-        } catch (...) {
-        }
-        const Response e = error_response(500, "internal_error", what);
-        res.status = 500;
-        res.set_content(e.body, e.content_type);
-        security_headers(req.path, res);
-      });
+  http.set_exception_handler(answer_exception);
 }
 
 Server::~Server() = default;

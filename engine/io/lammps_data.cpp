@@ -168,6 +168,14 @@ class Parser {
   // Reads `count` entry lines of section `name`, calling f on each; returns the line after.
   template <class F>
   bool read_entries(const std::string& name, int64_t count, const char* unit, Line& line, F&& f);
+  // A last line without its newline (a write cut short) is refused.
+  void check_last_line_complete() const;
+  // The header's box has all three extents.
+  void check_box(const Line& line) const;
+  // Each section from its title line (`line`) to the line after it; false at the end of text.
+  bool read_atoms(Line& line);
+  bool read_velocities(Line& line);
+  bool read_masses(Line& line);
 
   std::string_view text_;
   std::string name_;
@@ -175,6 +183,7 @@ class Parser {
   size_t line_no_ = 0;
   LammpsSphereData d_;
   int64_t n_atoms_ = -1;
+  std::unordered_map<int64_t, size_t> index_;  // atom id -> position in d_
 };
 
 bool Parser::next(Line& line) {
@@ -303,38 +312,122 @@ bool Parser::read_entries(const std::string& name, int64_t count, const char* un
   return true;
 }
 
+void Parser::check_last_line_complete() const {
+  // A last line without its newline is what a write cut short leaves: "1.25" cut to "1.2"
+  // or an Atoms line cut before its image flags would still parse, so refuse it.
+  if (text_.back() == '\n') return;
+  const size_t start = text_.rfind('\n') == std::string_view::npos ? 0 : text_.rfind('\n') + 1;
+  std::string_view last = text_.substr(start);
+  last = trim(last.substr(0, last.find('#')));
+  if (!last.empty() && start > 0)
+    fail(static_cast<size_t>(std::count(text_.begin(), text_.end(), '\n')) + 1,
+         "last line does not end with a newline (truncated file?)");
+}
+
+void Parser::check_box(const Line& line) const {
+  const char* keys[3] = {"xlo xhi", "ylo yhi", "zlo zhi"};
+  const double* lo[3] = {&d_.box.xlo, &d_.box.ylo, &d_.box.zlo};
+  const double* hi[3] = {&d_.box.xhi, &d_.box.yhi, &d_.box.zhi};
+  for (int k = 0; k < 3; ++k)
+    if (!(*lo[k] < *hi[k])) fail(line.number, std::string("header lacks \"") + keys[k] + "\"");
+}
+
+bool Parser::read_atoms(Line& line) {
+  const size_t section_line = line.number;
+  if (!line.comment.empty()) {
+    std::string_view style = line.comment.substr(0, line.comment.find_first_of(" \t"));
+    if (style != "sphere")
+      fail(section_line, "Atoms section is for atom_style " + quote(style) +
+                             "; this reader takes atom_style sphere only");
+  }
+  return read_entries("Atoms", n_atoms_, "atoms", line, [&](const Line& l) {
+    if (l.n_tokens != 7 && l.n_tokens != 10)
+      fail(l.number, "Atoms line has " + std::to_string(l.n_tokens) +
+                         " values, expected 7 or 10 (" + kAtomsFormat + ")");
+    const size_t i = d_.id.size();
+    d_.id.push_back(integer(l, 0, "atom id"));
+    int64_t t = integer(l, 1, "atom type");
+    if (t < 1 || t > d_.n_atom_types)
+      fail(l.number, "atom type " + std::to_string(t) + " is not in 1 to " +
+                         std::to_string(d_.n_atom_types) + " (atom types in the header)");
+    d_.type.push_back(static_cast<int>(t));
+    d_.diameter.push_back(number(l, 2, "diameter"));
+    d_.density.push_back(number(l, 3, "density"));
+    d_.x.push_back(number(l, 4, "x"));
+    d_.y.push_back(number(l, 5, "y"));
+    d_.z.push_back(number(l, 6, "z"));
+    int img[3] = {0, 0, 0};
+    if (l.n_tokens == 10)
+      for (int k = 0; k < 3; ++k) {
+        int64_t v = integer(l, 7 + k, "image flag");
+        if (v < INT32_MIN || v > INT32_MAX)
+          fail(l.number, "image flag out of range: " + quote(l.tokens[7 + k]));
+        img[k] = static_cast<int>(v);
+      }
+    d_.ix.push_back(img[0]);
+    d_.iy.push_back(img[1]);
+    d_.iz.push_back(img[2]);
+    if (std::string p = atom_problem(d_, i); !p.empty()) fail(l.number, p);
+    if (!index_.emplace(d_.id[i], i).second)
+      fail(l.number, "duplicate atom id " + std::to_string(d_.id[i]));
+  });
+}
+
+bool Parser::read_velocities(Line& line) {
+  d_.resize(d_.id.size());
+  std::unordered_set<int64_t> done;
+  return read_entries("Velocities", n_atoms_, "atoms", line, [&](const Line& l) {
+    if (l.n_tokens != 7)
+      fail(l.number, "Velocities line has " + std::to_string(l.n_tokens) +
+                         " values, expected 7 (" + kVelocitiesFormat + ")");
+    int64_t id = integer(l, 0, "atom id");
+    auto it = index_.find(id);
+    if (it == index_.end())
+      fail(l.number, "Velocities line for atom id " + std::to_string(id) +
+                         ", which is not in the Atoms section");
+    if (!done.insert(id).second)
+      fail(l.number, "duplicate Velocities line for atom id " + std::to_string(id));
+    const size_t i = it->second;
+    const char* names[6] = {"vx", "vy", "vz", "wx", "wy", "wz"};
+    std::vector<double>* dst[6] = {&d_.vx, &d_.vy, &d_.vz, &d_.wx, &d_.wy, &d_.wz};
+    for (int k = 0; k < 6; ++k) (*dst[k])[i] = number(l, 1 + k, names[k]);
+  });
+}
+
+bool Parser::read_masses(Line& line) {
+  std::vector<bool> done(static_cast<size_t>(d_.n_atom_types) + 1, false);
+  return read_entries("Masses", d_.n_atom_types, "atom types", line, [&](const Line& l) {
+    if (l.n_tokens != 2)
+      fail(l.number,
+           "Masses line has " + std::to_string(l.n_tokens) + " values, expected 2 (type mass)");
+    int64_t t = integer(l, 0, "atom type");
+    if (t < 1 || t > d_.n_atom_types)
+      fail(l.number, "Masses line for type " + std::to_string(t) + ", expected 1 to " +
+                         std::to_string(d_.n_atom_types));
+    if (done[static_cast<size_t>(t)])
+      fail(l.number, "duplicate Masses line for type " + std::to_string(t));
+    done[static_cast<size_t>(t)] = true;
+    double m = number(l, 1, "mass");
+    if (!(m > 0)) fail(l.number, "mass must be positive, got " + num(m));
+  });
+}
+
 LammpsSphereData Parser::parse() {
   Line line;
   if (!next(line)) fail_file("file is empty (expected a title line and a header)");
-  // A last line without its newline is what a write cut short leaves: "1.25" cut to "1.2"
-  // or an Atoms line cut before its image flags would still parse, so refuse it.
-  if (text_.back() != '\n') {
-    const size_t start = text_.rfind('\n') == std::string_view::npos ? 0 : text_.rfind('\n') + 1;
-    std::string_view last = text_.substr(start);
-    last = trim(last.substr(0, last.find('#')));
-    if (!last.empty() && start > 0)
-      fail(static_cast<size_t>(std::count(text_.begin(), text_.end(), '\n')) + 1,
-           "last line does not end with a newline (truncated file?)");
-  }
+  check_last_line_complete();
   d_.title = std::string(trim(text_.substr(0, std::min(text_.find('\n'), text_.size()))));
   parse_header(line);
   if (n_atoms_ < 0) fail(line.number, "header lacks \"N atoms\"");
   if (line.blank() && n_atoms_ > 0)
     fail(line.number, "file ends after the header: no Atoms section");
-  {
-    const char* keys[3] = {"xlo xhi", "ylo yhi", "zlo zhi"};
-    const double* lo[3] = {&d_.box.xlo, &d_.box.ylo, &d_.box.zlo};
-    const double* hi[3] = {&d_.box.xhi, &d_.box.yhi, &d_.box.zhi};
-    for (int k = 0; k < 3; ++k)
-      if (!(*lo[k] < *hi[k])) fail(line.number, std::string("header lacks \"") + keys[k] + "\"");
-  }
+  check_box(line);
   // Bounded by the text's size, so a header claiming 1e8 atoms in a short file stays cheap.
   const size_t reserve = std::min<size_t>(static_cast<size_t>(n_atoms_), text_.size() / 14 + 1);
   for (auto* v : {&d_.diameter, &d_.density, &d_.x, &d_.y, &d_.z}) v->reserve(reserve);
   d_.id.reserve(reserve);
   d_.type.reserve(reserve);
-  std::unordered_map<int64_t, size_t> index;
-  index.reserve(reserve);
+  index_.reserve(reserve);
 
   bool seen_atoms = false, seen_velocities = false, seen_masses = false;
   bool more = !line.blank();
@@ -348,81 +441,14 @@ LammpsSphereData Parser::parse() {
     };
     if (section == "Atoms") {
       once(seen_atoms);
-      if (!line.comment.empty()) {
-        std::string_view style = line.comment.substr(0, line.comment.find_first_of(" \t"));
-        if (style != "sphere")
-          fail(section_line, "Atoms section is for atom_style " + quote(style) +
-                                 "; this reader takes atom_style sphere only");
-      }
-      more = read_entries("Atoms", n_atoms_, "atoms", line, [&](const Line& l) {
-        if (l.n_tokens != 7 && l.n_tokens != 10)
-          fail(l.number, "Atoms line has " + std::to_string(l.n_tokens) +
-                             " values, expected 7 or 10 (" + kAtomsFormat + ")");
-        const size_t i = d_.id.size();
-        d_.id.push_back(integer(l, 0, "atom id"));
-        int64_t t = integer(l, 1, "atom type");
-        if (t < 1 || t > d_.n_atom_types)
-          fail(l.number, "atom type " + std::to_string(t) + " is not in 1 to " +
-                             std::to_string(d_.n_atom_types) + " (atom types in the header)");
-        d_.type.push_back(static_cast<int>(t));
-        d_.diameter.push_back(number(l, 2, "diameter"));
-        d_.density.push_back(number(l, 3, "density"));
-        d_.x.push_back(number(l, 4, "x"));
-        d_.y.push_back(number(l, 5, "y"));
-        d_.z.push_back(number(l, 6, "z"));
-        int img[3] = {0, 0, 0};
-        if (l.n_tokens == 10)
-          for (int k = 0; k < 3; ++k) {
-            int64_t v = integer(l, 7 + k, "image flag");
-            if (v < INT32_MIN || v > INT32_MAX)
-              fail(l.number, "image flag out of range: " + quote(l.tokens[7 + k]));
-            img[k] = static_cast<int>(v);
-          }
-        d_.ix.push_back(img[0]);
-        d_.iy.push_back(img[1]);
-        d_.iz.push_back(img[2]);
-        if (std::string p = atom_problem(d_, i); !p.empty()) fail(l.number, p);
-        if (!index.emplace(d_.id[i], i).second)
-          fail(l.number, "duplicate atom id " + std::to_string(d_.id[i]));
-      });
+      more = read_atoms(line);
     } else if (section == "Velocities") {
       once(seen_velocities);
       if (!seen_atoms) fail(section_line, "Velocities section must come after the Atoms section");
-      d_.resize(d_.id.size());
-      std::unordered_set<int64_t> done;
-      more = read_entries("Velocities", n_atoms_, "atoms", line, [&](const Line& l) {
-        if (l.n_tokens != 7)
-          fail(l.number, "Velocities line has " + std::to_string(l.n_tokens) +
-                             " values, expected 7 (" + kVelocitiesFormat + ")");
-        int64_t id = integer(l, 0, "atom id");
-        auto it = index.find(id);
-        if (it == index.end())
-          fail(l.number, "Velocities line for atom id " + std::to_string(id) +
-                             ", which is not in the Atoms section");
-        if (!done.insert(id).second)
-          fail(l.number, "duplicate Velocities line for atom id " + std::to_string(id));
-        const size_t i = it->second;
-        const char* names[6] = {"vx", "vy", "vz", "wx", "wy", "wz"};
-        std::vector<double>* dst[6] = {&d_.vx, &d_.vy, &d_.vz, &d_.wx, &d_.wy, &d_.wz};
-        for (int k = 0; k < 6; ++k) (*dst[k])[i] = number(l, 1 + k, names[k]);
-      });
+      more = read_velocities(line);
     } else if (section == "Masses") {
       once(seen_masses);
-      std::vector<bool> done(static_cast<size_t>(d_.n_atom_types) + 1, false);
-      more = read_entries("Masses", d_.n_atom_types, "atom types", line, [&](const Line& l) {
-        if (l.n_tokens != 2)
-          fail(l.number,
-               "Masses line has " + std::to_string(l.n_tokens) + " values, expected 2 (type mass)");
-        int64_t t = integer(l, 0, "atom type");
-        if (t < 1 || t > d_.n_atom_types)
-          fail(l.number, "Masses line for type " + std::to_string(t) + ", expected 1 to " +
-                             std::to_string(d_.n_atom_types));
-        if (done[static_cast<size_t>(t)])
-          fail(l.number, "duplicate Masses line for type " + std::to_string(t));
-        done[static_cast<size_t>(t)] = true;
-        double m = number(l, 1, "mass");
-        if (!(m > 0)) fail(l.number, "mass must be positive, got " + num(m));
-      });
+      more = read_masses(line);
     } else {
       fail(section_line, "section " + quote(section) +
                              " is not supported; an atom_style sphere file has Atoms, "

@@ -11,7 +11,7 @@ hits=$(grep -rnE "$pattern" --include='*.cpp' --include='*.hpp' --include='*.h' 
        # The one allowed: the Slurm array task's batch script, constant text handed to sbatch as
        # a file (a batch script is how Slurm runs anything); spreadsense never runs it itself,
        # and every value reaches it as a quoted argument (orchestrator/execution/slurm_executor.cpp).
-       grep -vE 'orchestrator/slurm_executor\.cpp:[0-9]+:  static const std::string script = R"SH\(#!/bin/bash$' || true)
+       grep -vE 'orchestrator/execution/slurm_executor\.cpp:[0-9]+:  static const std::string script = R"SH\(#!/bin/bash$' || true)
 if [ -n "$hits" ]; then
   echo "no_shell: the service's sources reach a shell or a PATH search:"; echo "$hits"; exit 1
 fi
