@@ -228,6 +228,17 @@ void Scheduler::retry(std::int64_t campaign_id, const std::string& hash, const s
   store_.add_event(kind, reason, campaign_id, hash);
 }
 
+// Records a worker's result that says the run finished (ok or unstable); false for any other.
+bool Scheduler::record_finished(std::int64_t campaign_id, const FinishedJob& f,
+                                const nlohmann::json& result) {
+  const db::RunResult r = result_from_json(result, f.wall_s);
+  if (r.status != db::RunState::done && r.status != db::RunState::unstable) return false;
+  store_.record_result(f.run_hash, r);
+  if (r.status == db::RunState::unstable)
+    store_.add_event("run_unstable", r.reason, campaign_id, f.run_hash);
+  return true;
+}
+
 void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
   in_flight_.erase(f.run_hash);
   const auto record = store_.get_run(f.run_hash);
@@ -242,15 +253,9 @@ void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
   // result stands. Queueing it again would compute the run a second time after a restart.
   if (f.cancelled && f.end == FinishedJob::End::exited &&
       worker::exit_code_has_result(f.exit_code)) {
-    if (const auto result = worker::read_result(f.result_path)) {
-      db::RunResult r = result_from_json(*result, f.wall_s);
-      if (r.status == db::RunState::done || r.status == db::RunState::unstable) {
-        store_.record_result(f.run_hash, r);
-        if (r.status == db::RunState::unstable)
-          store_.add_event("run_unstable", r.reason, campaign_id, f.run_hash);
-        return;
-      }
-    }
+    if (const auto result = worker::read_result(f.result_path);
+        result && record_finished(campaign_id, f, *result))
+      return;
   }
   if (f.cancelled) {
     const std::string account = "; " + stopped_worker_account(f);
@@ -285,15 +290,9 @@ void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
     retry(campaign_id, f.run_hash, "invalid job: " + f.error, 1);
     return;
   }
-  if (result && worker::exit_code_has_result(f.exit_code)) {
-    db::RunResult r = result_from_json(*result, f.wall_s);
-    if (r.status == db::RunState::done || r.status == db::RunState::unstable) {
-      store_.record_result(f.run_hash, r);
-      if (r.status == db::RunState::unstable)
-        store_.add_event("run_unstable", r.reason, campaign_id, f.run_hash);
-      return;
-    }
-  }
+  if (result && worker::exit_code_has_result(f.exit_code) &&
+      record_finished(campaign_id, f, *result))
+    return;
   std::string reason = "worker exited with code " + std::to_string(f.exit_code);
   if (result && !result->value("reason", "").empty()) {
     reason += ": " + result->value("reason", "");

@@ -68,6 +68,8 @@ class Scheduler {
   bool launch_next(std::int64_t campaign_id);
   void check_store(std::int64_t campaign_id, bool& cancelling);
   void finish(std::int64_t campaign_id, const FinishedJob& job);
+  bool record_finished(std::int64_t campaign_id, const FinishedJob& job,
+                       const nlohmann::json& result);
   void retry(std::int64_t campaign_id, const std::string& hash, const std::string& reason,
              int max_attempts);
   void report(std::int64_t campaign_id, bool force);
