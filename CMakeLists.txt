@@ -39,6 +39,12 @@ endif()
 find_package(OpenMP REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
+# The command-line parser of every subcommand (engine/util/command_line.hpp); header-only.
+find_package(CLI11 2.1 CONFIG QUIET)
+if(NOT CLI11_FOUND)
+  message(FATAL_ERROR "CLI11 (2.1 or newer) not found: install the Debian package libcli11-dev "
+                      "(bash scripts/setup.sh installs everything spreadsense needs)")
+endif()
 
 add_subdirectory(engine)
 if(NOT SS_ENGINE_ONLY)

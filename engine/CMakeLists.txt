@@ -2,7 +2,8 @@
 file(GLOB_RECURSE SS_ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(ss_engine STATIC ${SS_ENGINE_SOURCES})
 target_include_directories(ss_engine PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(ss_engine PUBLIC OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
+target_link_libraries(ss_engine PUBLIC OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
+                      CLI11::CLI11)
 # The kernels (engine/dem/: the contact batch, the pair and wall passes, the integrator and
 # the per-particle loops) vectorise only when GCC may evaluate both sides of a select (see
 # engine/dem/contact_batch.cpp); this changes no value, only which floating-point exception

@@ -1,5 +1,6 @@
 // The engine's subcommands scene, sim and analyze, and what the subcommands share (the
-// --threads flag, the cancel handler). `worker` lives in engine/worker/worker_command.cpp.
+// --threads flag, the cancel handler). Their command lines are read with CLI11
+// (engine/util/command_line.hpp). `worker` lives in engine/worker/worker_command.cpp.
 #include "engine/cli.hpp"
 
 #include <signal.h>
@@ -13,8 +14,8 @@
 #include "engine/io/lammps_data.hpp"
 #include "engine/scene.hpp"
 #include "engine/scenes/spreading/spreading_scene.hpp"
+#include "engine/util/command_line.hpp"
 #include "engine/util/file_io.hpp"
-#include "engine/util/parse_int.hpp"
 #include "engine/worker/protocol.hpp"
 
 namespace ss {
@@ -45,17 +46,12 @@ const std::atomic<bool>* install_cancel_handler() {
   return &g_cancel;
 }
 
-// --threads N of sim and worker.
-bool parse_threads(const char* cmd, const std::string& v, int& threads) {
-  const auto t = parse_int(v, 1, 256);
-  if (!t) {
-    std::cerr << "spreadsense " << cmd << ": --threads must be an integer in [1, 256], got \""
-              << v << "\"\n";
-    return false;
-  }
-  threads = static_cast<int>(*t);
-  return true;
+void add_threads_flag(CLI::App& app, int& threads) {
+  add_value_flag(app, "--threads", [&threads](const std::string& v) {
+    threads = static_cast<int>(integer_flag_value("--threads", v, 1, 256));
+  });
 }
+
 int cmd_scene(const std::vector<std::string>& args) {
   const char* usage =
       "usage: spreadsense scene --preset NAME [--estimate]\n"
@@ -63,17 +59,14 @@ int cmd_scene(const std::vector<std::string>& args) {
       "file)\n";
   std::string preset, file;
   bool estimate = false;
-  for (size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--preset" && i + 1 < args.size())
-      preset = args[++i];
-    else if (args[i] == "--file" && i + 1 < args.size())
-      file = args[++i];
-    else if (args[i] == "--estimate")
-      estimate = true;
-    else {
-      std::cerr << usage;
-      return kExitInvalid;
-    }
+  CLI::App app;
+  make_strict(app);
+  add_value_flag(app, "--preset", [&preset](const std::string& v) { preset = v; });
+  add_value_flag(app, "--file", [&file](const std::string& v) { file = v; });
+  add_switch(app, "--estimate", estimate);
+  if (parse_args(app, args).kind != ArgsOutcome::Kind::parsed) {
+    std::cerr << usage;
+    return kExitInvalid;
   }
   if (preset.empty() == file.empty() || (!file.empty() && !estimate)) {
     std::cerr << usage << "presets:";
@@ -108,26 +101,23 @@ int cmd_scene(const std::vector<std::string>& args) {
 }
 
 int cmd_sim(const std::vector<std::string>& args) {
+  const char* usage = "usage: spreadsense sim SCENE.json --out DIR [--threads N] [--quiet]\n";
   std::string scene_path, out_dir;
   int threads = 1;
   bool quiet = false;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "--out" && i + 1 < args.size())
-      out_dir = args[++i];
-    else if (a == "--threads" && i + 1 < args.size()) {
-      if (!parse_threads("sim", args[++i], threads)) return kExitInvalid;
-    } else if (a == "--quiet")
-      quiet = true;
-    else if (!a.empty() && a[0] != '-' && scene_path.empty())
-      scene_path = a;
-    else {
-      std::cerr << "usage: spreadsense sim SCENE.json --out DIR [--threads N] [--quiet]\n";
-      return kExitInvalid;
-    }
+  CLI::App app;
+  make_strict(app);
+  add_positional(app, "SCENE", scene_path);
+  add_value_flag(app, "--out", [&out_dir](const std::string& v) { out_dir = v; });
+  add_threads_flag(app, threads);
+  add_switch(app, "--quiet", quiet);
+  const ArgsOutcome parsed = parse_args(app, args);
+  if (parsed.kind == ArgsOutcome::Kind::bad_value) {
+    std::cerr << "spreadsense sim: " << parsed.text << "\n";
+    return kExitInvalid;
   }
-  if (scene_path.empty() || out_dir.empty()) {
-    std::cerr << "usage: spreadsense sim SCENE.json --out DIR [--threads N] [--quiet]\n";
+  if (parsed.kind != ArgsOutcome::Kind::parsed || scene_path.empty() || out_dir.empty()) {
+    std::cerr << usage;
     return kExitInvalid;
   }
   std::unique_ptr<Scene> scene;
@@ -167,19 +157,13 @@ int cmd_sim(const std::vector<std::string>& args) {
 
 int cmd_analyze(const std::vector<std::string>& args) {
   std::string state, scene_path, out_dir;
-  for (size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--scene" && i + 1 < args.size())
-      scene_path = args[++i];
-    else if (args[i] == "--out" && i + 1 < args.size())
-      out_dir = args[++i];
-    else if (!args[i].empty() && args[i][0] != '-' && state.empty())
-      state = args[i];
-    else {
-      state.clear();
-      break;
-    }
-  }
-  if (state.empty() || scene_path.empty() || out_dir.empty()) {
+  CLI::App app;
+  make_strict(app);
+  add_positional(app, "STATE", state);
+  add_value_flag(app, "--scene", [&scene_path](const std::string& v) { scene_path = v; });
+  add_value_flag(app, "--out", [&out_dir](const std::string& v) { out_dir = v; });
+  if (parse_args(app, args).kind != ArgsOutcome::Kind::parsed || state.empty() ||
+      scene_path.empty() || out_dir.empty()) {
     std::cerr << "usage: spreadsense analyze STATE.data --scene SCENE.json --out DIR\n";
     return kExitInvalid;
   }

@@ -7,6 +7,10 @@
 
 #include "engine/worker/exit_code.hpp"
 
+namespace CLI {
+class App;
+}
+
 namespace ss {
 
 int cmd_scene(const std::vector<std::string>& args);
@@ -19,8 +23,9 @@ int cmd_worker(const std::vector<std::string>& args);
 int cmd_analyze(const std::vector<std::string>& args);
 
 // --- shared by the subcommands
-// `--threads N`: an integer in [1, 256]; otherwise false, after a message naming the command.
-bool parse_threads(const char* cmd, const std::string& value, int& threads);
+// `--threads N` on the subcommand's command line (engine/util/command_line.hpp): an integer in
+// [1, 256], else the refusal "--threads must be an integer in [1, 256], got "V"".
+void add_threads_flag(CLI::App& app, int& threads);
 // From now on SIGTERM and SIGINT set the returned flag, which a run polls at step boundaries.
 const std::atomic<bool>* install_cancel_handler();
 

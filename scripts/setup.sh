@@ -7,7 +7,7 @@ SUDO=""
 if [ "$(id -u)" != 0 ]; then SUDO="sudo"; fi
 pkgs=(build-essential g++ cmake ninja-build pkg-config git ca-certificates
       libeigen3-dev libsqlite3-dev libcpp-httplib-dev nlohmann-json3-dev
-      libnlopt-cxx-dev libnlopt-dev libgtest-dev libgmock-dev python3
+      libnlopt-cxx-dev libnlopt-dev libcli11-dev libgtest-dev libgmock-dev python3
       nodejs chromium
       # tests/fuzz (libFuzzer, sanitizers, OpenMP for clang) and tests/reliability
       clang-14 libclang-rt-14-dev libomp-14-dev wrk sqlite3 iproute2

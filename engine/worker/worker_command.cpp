@@ -12,6 +12,7 @@
 #include "engine/cli.hpp"
 #include "engine/fault_injection.hpp"
 #include "engine/scene.hpp"
+#include "engine/util/command_line.hpp"
 #include "engine/util/file_io.hpp"
 #include "engine/worker/protocol.hpp"
 
@@ -43,19 +44,17 @@ std::string result_text(const Result& res, WorkerFault fault) {
 int cmd_worker(const std::vector<std::string>& args) {
   std::string job, out_dir;
   int threads = 1;
-  for (size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--job" && i + 1 < args.size())
-      job = args[++i];
-    else if (args[i] == "--out" && i + 1 < args.size())
-      out_dir = args[++i];
-    else if (args[i] == "--threads" && i + 1 < args.size()) {
-      if (!parse_threads("worker", args[++i], threads)) return kExitInvalid;
-    } else {
-      std::cerr << kWorkerUsage;
-      return kExitInvalid;
-    }
+  CLI::App app;
+  make_strict(app);
+  add_value_flag(app, "--job", [&job](const std::string& v) { job = v; });
+  add_value_flag(app, "--out", [&out_dir](const std::string& v) { out_dir = v; });
+  add_threads_flag(app, threads);
+  const ArgsOutcome parsed = parse_args(app, args);
+  if (parsed.kind == ArgsOutcome::Kind::bad_value) {
+    std::cerr << "spreadsense worker: " << parsed.text << "\n";
+    return kExitInvalid;
   }
-  if (job.empty() || out_dir.empty()) {
+  if (parsed.kind != ArgsOutcome::Kind::parsed || job.empty() || out_dir.empty()) {
     std::cerr << kWorkerUsage;
     return kExitInvalid;
   }

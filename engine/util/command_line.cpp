@@ -1,0 +1,76 @@
+// CLI11 outcomes turned into the subcommands' own: see command_line.hpp.
+#include "engine/util/command_line.hpp"
+
+#include <algorithm>
+
+#include "engine/input_error.hpp"
+#include "engine/util/parse_int.hpp"
+
+namespace ss {
+
+void make_strict(CLI::App& app) {
+  app.set_help_flag();
+  app.allow_extras();
+  app.validate_positionals();
+}
+
+CLI::Option* add_value_flag(CLI::App& app, const std::string& name,
+                            std::function<void(const std::string&)> read) {
+  // trigger_on_parse: the reader runs at each occurrence, in command-line order.
+  return app.add_option_function<std::string>(name, std::move(read))->trigger_on_parse();
+}
+
+CLI::Option* add_switch(CLI::App& app, const std::string& name, bool& given) {
+  return app.add_flag(name, given)->disable_flag_override();
+}
+
+CLI::Option* add_positional(CLI::App& app, const std::string& name, std::string& into) {
+  // A refused candidate is not taken as this positional; it stays unexpected.
+  const CLI::Validator not_a_flag(
+      [](std::string& s) { return s.empty() || s[0] == '-' ? std::string("a flag") : ""; }, "");
+  return app.add_option(name, into)->check(not_a_flag);
+}
+
+CLI::Option* add_help_flag(CLI::App& app) {
+  return app.add_flag_callback("-h,--help", [] { throw CLI::CallForHelp(); })
+      ->disable_flag_override()
+      ->trigger_on_parse();
+}
+
+long long integer_flag_value(const std::string& flag, const std::string& value, long long lo,
+                             long long hi) {
+  const auto n = parse_int(value, lo, hi);
+  if (!n)
+    throw InputError("", flag + " must be an integer in [" + std::to_string(lo) + ", " +
+                             std::to_string(hi) + "], got \"" + value + "\"");
+  return *n;
+}
+
+ArgsOutcome parse_args(CLI::App& app, const std::vector<std::string>& args) {
+  std::vector<std::string> rest(args.rbegin(), args.rend());  // CLI11 eats from the back
+  // An argument CLI11 set aside before the point of an error came first on the line.
+  const auto first_set_aside = [&app]() -> std::optional<std::string> {
+    const auto extras = app.remaining(true);
+    if (extras.empty()) return std::nullopt;
+    return extras.front();
+  };
+  try {
+    app.parse(rest);
+  } catch (const CLI::CallForHelp&) {
+    if (const auto extra = first_set_aside()) return {ArgsOutcome::Kind::unexpected, *extra};
+    return {ArgsOutcome::Kind::help, ""};
+  } catch (const InputError& e) {
+    if (const auto extra = first_set_aside()) return {ArgsOutcome::Kind::unexpected, *extra};
+    return {ArgsOutcome::Kind::bad_value, e.what()};
+  } catch (const CLI::ParseError&) {
+    if (const auto extra = first_set_aside()) return {ArgsOutcome::Kind::unexpected, *extra};
+    // Otherwise the argument being read when CLI11 gave up: a flag without its value at the
+    // end of the line, or a switch given a value (--json=x).
+    const std::size_t consumed = args.size() - rest.size();
+    return {ArgsOutcome::Kind::unexpected, consumed > 0 ? args[consumed - 1] : ""};
+  }
+  if (const auto extra = first_set_aside()) return {ArgsOutcome::Kind::unexpected, *extra};
+  return {};
+}
+
+}  // namespace ss
