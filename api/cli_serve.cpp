@@ -1,5 +1,5 @@
-// `spreadsense serve`: the HTTP service with its embedded scheduler and calibrations, and the
-// demo campaigns.
+// `spreadsense serve`: its command line (CLI11, engine/util/command_line.hpp), the HTTP service
+// with its embedded scheduler and calibrations, and the demo campaigns.
 #include "api/cli_serve.hpp"
 
 #include <signal.h>
@@ -20,7 +20,7 @@
 #include "api/server.hpp"
 #include "db/store.hpp"
 #include "engine/cli.hpp"
-#include "engine/util/parse_int.hpp"
+#include "engine/util/command_line.hpp"
 #include "orchestrator/cli_util.hpp"
 #include "orchestrator/execution/executor_factory.hpp"
 
@@ -158,34 +158,31 @@ int refuse(const std::string& why) {
 // or a refusal already explained on stderr).
 std::optional<int> read_options(const std::vector<std::string>& args, Options& o) {
   if (const char* env = std::getenv("SPREADSENSE_TOKEN")) o.token = env;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& s = args[i];
-    const bool has_value = i + 1 < args.size();
-    try {
-      if (campaign::parse_executor_flag(args, i, o.executor)) continue;
-    } catch (const InputError& e) {
-      return refuse(e.what());
-    }
-    if (s == "--help" || s == "-h") {
+  CLI::App app;
+  make_strict(app);
+  add_help_flag(app);
+  campaign::add_executor_flags(app, o.executor);
+  add_value_flag(app, "--db", [&o](const std::string& v) { o.db = v; });
+  add_value_flag(app, "--port", [&o](const std::string& v) {
+    o.port = static_cast<int>(integer_flag_value("--port", v, 0, 65535));
+  });
+  add_value_flag(app, "--bind", [&o](const std::string& v) { o.bind = v; });
+  add_value_flag(app, "--token", [&o](const std::string& v) { o.token = v; });
+  add_value_flag(app, "--static", [&o](const std::string& v) { o.static_dir = v; });
+  add_switch(app, "--demo", o.demo);
+  const ArgsOutcome parsed = parse_args(app, args);
+  switch (parsed.kind) {
+    case ArgsOutcome::Kind::help:
       std::cout << usage();
       return kExitOk;
-    } else if (s == "--db" && has_value) {
-      o.db = args[++i];
-    } else if (s == "--port" && has_value) {
-      const auto n = parse_int(args[++i], 0, 65535);
-      if (!n) return refuse("--port must be an integer in [0, 65535], got \"" + args[i] + "\"");
-      o.port = static_cast<int>(*n);
-    } else if (s == "--bind" && has_value) {
-      o.bind = args[++i];
-    } else if (s == "--token" && has_value) {
-      o.token = args[++i];
-    } else if (s == "--static" && has_value) {
-      o.static_dir = args[++i];
-    } else if (s == "--demo") {
-      o.demo = true;
-    } else {
-      return refuse("unexpected argument \"" + s + "\"");
-    }
+    case ArgsOutcome::Kind::bad_value:
+      return refuse(parsed.text);
+    case ArgsOutcome::Kind::unexpected:
+      if (campaign::is_executor_flag(parsed.text))
+        return refuse(InputError(parsed.text, "needs a value").what());
+      return refuse("unexpected argument \"" + parsed.text + "\"");
+    case ArgsOutcome::Kind::parsed:
+      break;
   }
   if (o.db.empty()) return refuse("--db must not be empty");
   try {

@@ -1,4 +1,5 @@
-// `spreadsense calibrate FILE` and `calibrate show|list`.
+// `spreadsense calibrate FILE` and `calibrate show [ID]`: the command line (CLI11,
+// engine/util/command_line.hpp), the run, and the stored calibrations' reports.
 #include "orchestrator/calibration/cli_calibrate.hpp"
 
 #include <signal.h>
@@ -15,9 +16,10 @@
 #include <sstream>
 
 #include "engine/cli.hpp"
-#include "orchestrator/calibration/service.hpp"
+#include "engine/util/command_line.hpp"
 #include "engine/util/file_io.hpp"
 #include "engine/util/parse_int.hpp"
+#include "orchestrator/calibration/service.hpp"
 #include "orchestrator/cli_util.hpp"
 
 namespace ss {
@@ -111,7 +113,8 @@ int run_file(const std::string& file, const std::string& db_path, std::size_t wo
     return kExitInvalid;
   }
   db::Store store(db_path);
-  cli::DatabaseLock lock(db_path, "campaign run or calibrate", "; wait for it or cancel its campaign");
+  cli::DatabaseLock lock(db_path, "campaign run or calibrate",
+                         "; wait for it or cancel its campaign");
   calibration::Submitted sub;
   try {
     sub = calibration::submit_calibration(store, spec);
@@ -197,30 +200,34 @@ int cmd_calibrate(const std::vector<std::string>& args) {
     std::cout << kUsage;
     return kExitOk;
   }
+  // `show` only as the first argument (elsewhere it is a FILE's name): the two command lines
+  // are two apps, not CLI11 subcommands, which would be recognised anywhere.
   const bool showing = args[0] == "show";
-  std::string file, db_path;
-  std::optional<std::int64_t> id;
+  std::string file, db_path, id_text;
   std::size_t workers = 0;
   bool json_out = false;
-  for (std::size_t i = showing ? 1 : 0; i < args.size(); ++i) {
-    const std::string& s = args[i];
-    if (s == "--db" && i + 1 < args.size()) {
-      db_path = args[++i];
-    } else if (s == "--json") {
-      json_out = true;
-    } else if (s == "--workers" && i + 1 < args.size() && !showing) {
-      const auto n = parse_int(args[++i], 1, 1024);
-      if (!n) return bad("--workers must be an integer in [1, 1024], got \"" + args[i] + "\"");
-      workers = static_cast<std::size_t>(*n);
-    } else if (!s.empty() && s[0] != '-' && !showing && file.empty()) {
-      file = s;
-    } else if (!s.empty() && s[0] != '-' && showing && !id) {
-      const auto n = parse_int(s, 1, LLONG_MAX);
-      if (!n) return bad("calibration ID must be a positive integer, got \"" + s + "\"");
-      id = *n;
-    } else {
-      return bad("unexpected argument \"" + s + "\"");
-    }
+  CLI::App app;
+  make_strict(app);
+  add_value_flag(app, "--db", [&db_path](const std::string& v) { db_path = v; });
+  add_switch(app, "--json", json_out);
+  if (showing) {
+    add_positional(app, "ID", id_text);
+  } else {
+    add_positional(app, "FILE", file);
+    add_value_flag(app, "--workers", [&workers](const std::string& v) {
+      workers = static_cast<std::size_t>(integer_flag_value("--workers", v, 1, 1024));
+    });
+  }
+  const ArgsOutcome parsed =
+      parse_args(app, showing ? std::vector<std::string>(args.begin() + 1, args.end()) : args);
+  if (parsed.kind == ArgsOutcome::Kind::bad_value) return bad(parsed.text);
+  if (parsed.kind != ArgsOutcome::Kind::parsed)
+    return bad("unexpected argument \"" + parsed.text + "\"");
+  std::optional<std::int64_t> id;
+  if (!id_text.empty()) {
+    const auto n = parse_int(id_text, 1, LLONG_MAX);
+    if (!n) return bad("calibration ID must be a positive integer, got \"" + id_text + "\"");
+    id = *n;
   }
   if (db_path.empty()) return bad("--db PATH is required");
   if (!showing && file.empty()) return bad("needs a calibration FILE");

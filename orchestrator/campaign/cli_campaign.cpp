@@ -1,9 +1,11 @@
-// `spreadsense campaign run|status|report|cancel`.
+// `spreadsense campaign run|status|report|cancel`: the command line (CLI11 subcommands,
+// engine/util/command_line.hpp), the run with its progress bar, and the stored campaigns' views.
 #include "orchestrator/campaign/cli_campaign.hpp"
 
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <climits>
 #include <cstdio>
@@ -11,12 +13,13 @@
 #include <optional>
 
 #include "engine/cli.hpp"
+#include "engine/util/command_line.hpp"
 #include "engine/util/file_io.hpp"
 #include "engine/util/parse_int.hpp"
 #include "orchestrator/campaign/campaign_plan.hpp"
+#include "orchestrator/campaign/report.hpp"
 #include "orchestrator/cli_util.hpp"
 #include "orchestrator/execution/executor_factory.hpp"
-#include "orchestrator/campaign/report.hpp"
 #include "orchestrator/execution/scheduler.hpp"
 #include "orchestrator/sha256.hpp"
 
@@ -33,6 +36,8 @@ constexpr const char* kUsageHead =
     "campaign run's executor:\n";
 
 std::string usage() { return std::string(kUsageHead) + campaign::executor_usage(); }
+
+constexpr const char* kSubcommands[] = {"run", "status", "report", "cancel"};
 
 std::atomic<bool> g_stop{false};
 extern "C" void on_stop_signal(int) { g_stop.store(true); }
@@ -183,6 +188,26 @@ int cancel_campaign(const Args& a) {
   return kExitOk;
 }
 
+// The command line: `run` takes FILE and the executor flags, the others an ID; the first
+// argument names the subcommand (or asks for help).
+void declare_flags(CLI::App& app, Args& a, std::string& id_text) {
+  make_strict(app);
+  add_help_flag(app);
+  app.require_subcommand(1);
+  for (const char* name : kSubcommands) {
+    CLI::App* sub = app.add_subcommand(name);
+    make_strict(*sub);
+    add_value_flag(*sub, "--db", [&a](const std::string& v) { a.db = v; });
+    add_switch(*sub, "--json", a.json_out);
+    if (sub->get_name() == "run") {
+      add_positional(*sub, "FILE", a.file);
+      campaign::add_executor_flags(*sub, a.executor);
+    } else {
+      add_positional(*sub, "ID", id_text);
+    }
+  }
+}
+
 }  // namespace
 
 int cmd_campaign(const std::vector<std::string>& args) {
@@ -192,38 +217,35 @@ int cmd_campaign(const std::vector<std::string>& args) {
     return kExitInvalid;
   }
   a.sub = args[0];
-  if (a.sub == "--help" || a.sub == "-h") {
-    std::cout << usage();
-    return kExitOk;
-  }
   auto bad = [](const std::string& why) {
     std::cerr << "spreadsense campaign: " << why << "\n" << usage();
     return kExitInvalid;
   };
-  if (a.sub != "run" && a.sub != "status" && a.sub != "report" && a.sub != "cancel")
+  const bool help = a.sub == "--help" || a.sub == "-h";
+  if (!help &&
+      std::find(std::begin(kSubcommands), std::end(kSubcommands), a.sub) == std::end(kSubcommands))
     return bad("unknown subcommand \"" + a.sub + "\"");
-  for (std::size_t i = 1; i < args.size(); ++i) {
-    const std::string& s = args[i];
-    if (a.sub == "run") {
-      try {
-        if (campaign::parse_executor_flag(args, i, a.executor)) continue;
-      } catch (const InputError& e) {
-        return bad(e.what());
-      }
-    }
-    if (s == "--db" && i + 1 < args.size()) {
-      a.db = args[++i];
-    } else if (s == "--json") {
-      a.json_out = true;
-    } else if (!s.empty() && s[0] != '-' && a.sub == "run" && a.file.empty()) {
-      a.file = s;
-    } else if (!s.empty() && s[0] != '-' && a.sub != "run" && !a.id) {
-      const auto n = parse_int(s, 1, LLONG_MAX);
-      if (!n) return bad("campaign ID must be a positive integer, got \"" + s + "\"");
-      a.id = *n;
-    } else {
-      return bad("unexpected argument \"" + s + "\"");
-    }
+  CLI::App app;
+  std::string id_text;
+  declare_flags(app, a, id_text);
+  const ArgsOutcome parsed = parse_args(app, args);
+  switch (parsed.kind) {
+    case ArgsOutcome::Kind::help:
+      std::cout << usage();
+      return kExitOk;
+    case ArgsOutcome::Kind::bad_value:
+      return bad(parsed.text);
+    case ArgsOutcome::Kind::unexpected:
+      if (a.sub == "run" && campaign::is_executor_flag(parsed.text))
+        return bad(InputError(parsed.text, "needs a value").what());
+      return bad("unexpected argument \"" + parsed.text + "\"");
+    case ArgsOutcome::Kind::parsed:
+      break;
+  }
+  if (!id_text.empty()) {
+    const auto n = parse_int(id_text, 1, LLONG_MAX);
+    if (!n) return bad("campaign ID must be a positive integer, got \"" + id_text + "\"");
+    a.id = *n;
   }
   if (a.db.empty()) return bad("--db PATH is required");
   if (a.sub == "run" && a.file.empty()) return bad("run needs a campaign FILE");

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "engine/input_error.hpp"
+#include "engine/util/command_line.hpp"
 #include "engine/util/parse_int.hpp"
 #include "orchestrator/execution/local_executor.hpp"
 
@@ -27,17 +28,14 @@ const char* executor_usage() {
          "                           (default $SS_SLURM_BIN, else PATH)\n";
 }
 
-bool parse_executor_flag(const std::vector<std::string>& args, std::size_t& i,
-                         ExecutorSettings& s) {
-  const std::string& flag = args[i];
-  static const char* kFlags[] = {
-      "--executor",   "--workers",        "--slurm-dir",      "--slurm-partition", "--slurm-time",
-      "--slurm-cpus", "--slurm-throttle", "--slurm-max-jobs", "--slurm-option",    "--slurm-bin"};
-  bool known = false;
-  for (const char* f : kFlags) known = known || flag == f;
-  if (!known) return false;
-  if (i + 1 >= args.size()) throw InputError(flag, "needs a value");
-  const std::string value = args[++i];
+namespace {
+
+constexpr const char* kExecutorFlags[] = {
+    "--executor",   "--workers",        "--slurm-dir",      "--slurm-partition", "--slurm-time",
+    "--slurm-cpus", "--slurm-throttle", "--slurm-max-jobs", "--slurm-option",    "--slurm-bin"};
+
+// One executor flag and its value into `s`; InputError naming the flag on a bad value.
+void read_executor_flag(const std::string& flag, const std::string& value, ExecutorSettings& s) {
   const auto integer = [&](long long lo, long long hi) {
     const auto n = parse_int(value, lo, hi);
     if (!n)
@@ -79,6 +77,27 @@ bool parse_executor_flag(const std::vector<std::string>& args, std::size_t& i,
     if (value.empty()) throw InputError(flag, "must not be empty");
     s.slurm.bin_dir = std::filesystem::absolute(value).lexically_normal().string();
   }
+}
+
+}  // namespace
+
+bool is_executor_flag(const std::string& arg) {
+  for (const char* f : kExecutorFlags)
+    if (arg == f) return true;
+  return false;
+}
+
+void add_executor_flags(CLI::App& app, ExecutorSettings& s) {
+  for (const char* flag : kExecutorFlags)
+    add_value_flag(app, flag, [flag, &s](const std::string& v) { read_executor_flag(flag, v, s); });
+}
+
+bool parse_executor_flag(const std::vector<std::string>& args, std::size_t& i,
+                         ExecutorSettings& s) {
+  const std::string& flag = args[i];
+  if (!is_executor_flag(flag)) return false;
+  if (i + 1 >= args.size()) throw InputError(flag, "needs a value");
+  read_executor_flag(flag, args[++i], s);
   return true;
 }
 

@@ -8,6 +8,10 @@
 #include "orchestrator/execution/executor.hpp"
 #include "orchestrator/execution/slurm_executor.hpp"
 
+namespace CLI {
+class App;
+}
+
 namespace ss::campaign {
 
 struct ExecutorSettings {
@@ -22,8 +26,16 @@ struct ExecutorSettings {
 // The flags' help text, for a usage message.
 const char* executor_usage();
 
-// If args[i] is an executor flag, reads it (and its value, advancing i) into `s` and returns
-// true. Throws InputError naming the flag and what it accepts.
+// Declares the executor flags on a subcommand's command line (engine/util/command_line.hpp):
+// each is read into `s` as it is parsed, and a bad value is refused with InputError naming
+// the flag and what it accepts.
+void add_executor_flags(CLI::App& app, ExecutorSettings& s);
+// Whether `arg` is one of those flags (each takes a value: a command line that ends with one
+// is refused with InputError(flag, "needs a value")).
+bool is_executor_flag(const std::string& arg);
+
+// The same reading outside a command-line parser: if args[i] is an executor flag, reads it (and
+// its value, advancing i) into `s` and returns true. Throws InputError as above.
 bool parse_executor_flag(const std::vector<std::string>& args, std::size_t& i, ExecutorSettings& s);
 
 // After all flags: refuses contradictions (Slurm flags without --executor slurm, --workers with
