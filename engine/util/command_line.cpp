@@ -1,7 +1,7 @@
 // CLI11 outcomes turned into the subcommands' own: see command_line.hpp.
 #include "engine/util/command_line.hpp"
 
-#include <algorithm>
+#include <optional>
 
 #include "engine/input_error.hpp"
 #include "engine/util/parse_int.hpp"
