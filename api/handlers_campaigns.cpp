@@ -6,23 +6,11 @@
 #include "api/request_checks.hpp"
 #include "orchestrator/calibration/service.hpp"
 #include "orchestrator/campaign/campaign_plan.hpp"
-#include "orchestrator/sha256.hpp"
 
 namespace ss::api {
 
 namespace {
 
-// The campaign this spec already created and that is still alive, if any.
-std::optional<std::int64_t> find_same_campaign(db::Store& store,
-                                               const campaign::CampaignSpec& spec) {
-  for (const auto& c : store.list_campaigns()) {
-    if (c.name != spec.name || c.status == db::CampaignStatus::cancelled) continue;
-    const auto stored = json::parse(c.spec_json, nullptr, false);
-    if (!stored.is_discarded() && campaign::sha256_hex(stored.dump()) == spec.spec_hash)
-      return c.id;
-  }
-  return std::nullopt;
-}
 
 // A campaign's state as `campaign status --json`, with what the dashboard lists it by.
 json campaign_json(Services& s, const db::Campaign& c) {
@@ -115,7 +103,7 @@ Reply create_campaign(Services& s, const Call& call) {
     fail(422, "invalid_campaign", e.what(), e.field());
   }
   // The same file again: the campaign it made, not a second one (runs are shared anyway).
-  if (const auto existing = find_same_campaign(s.store, plan.spec))
+  if (const auto existing = campaign::find_live_campaign(s.store, plan.spec))
     return submitted(s, *existing, false);
   std::int64_t id = 0;
   try {

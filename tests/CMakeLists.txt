@@ -79,3 +79,9 @@ if(NOT SS_ENGINE_ONLY AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh 15 ${PROJECT_BINARY_DIR}/fuzz)
   set_tests_properties(fuzz_parsers PROPERTIES TIMEOUT 900)
 endif()
+
+# The command line's refusals, help texts and exit codes (tests/cli/messages.sh).
+if(NOT SS_ENGINE_ONLY)
+  add_test(NAME cli_messages COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/messages.sh $<TARGET_FILE:spreadsense>)
+  set_tests_properties(cli_messages PROPERTIES TIMEOUT 120)
+endif()

@@ -147,4 +147,13 @@ CampaignPlan load_campaign(const json& campaign_file) {
   return plan_campaign(parse_campaign_spec(campaign_file));
 }
 
+std::optional<std::int64_t> find_live_campaign(db::Store& store, const CampaignSpec& spec) {
+  for (const auto& c : store.list_campaigns()) {
+    if (c.name != spec.name || c.status == db::CampaignStatus::cancelled) continue;
+    const auto stored = json::parse(c.spec_json, nullptr, false);
+    if (!stored.is_discarded() && sha256_hex(stored.dump()) == spec.spec_hash) return c.id;
+  }
+  return std::nullopt;
+}
+
 }  // namespace ss::campaign

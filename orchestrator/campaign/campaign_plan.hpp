@@ -58,4 +58,8 @@ CampaignPlan plan_campaign(const CampaignSpec& spec);
 // parse_campaign_spec then plan_campaign.
 CampaignPlan load_campaign(const json& campaign_file);
 
+// The campaign this spec already started (same name, same spec hash) that is not cancelled,
+// if any: submitting the same file twice continues it instead of starting a second one.
+std::optional<std::int64_t> find_live_campaign(db::Store& store, const CampaignSpec& spec);
+
 }  // namespace ss::campaign

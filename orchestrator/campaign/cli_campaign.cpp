@@ -21,7 +21,6 @@
 #include "orchestrator/cli_util.hpp"
 #include "orchestrator/execution/executor_factory.hpp"
 #include "orchestrator/execution/scheduler.hpp"
-#include "orchestrator/sha256.hpp"
 
 namespace ss {
 
@@ -77,16 +76,6 @@ void print_state(const campaign::CampaignState& s, bool as_json) {
   std::cout << "\n";
 }
 
-// The campaign this file already started (same name, same spec), if any is still alive.
-std::optional<std::int64_t> find_campaign(db::Store& store, const campaign::CampaignSpec& spec) {
-  for (const auto& c : store.list_campaigns()) {
-    if (c.name != spec.name || c.status == db::CampaignStatus::cancelled) continue;
-    const auto stored = json::parse(c.spec_json, nullptr, false);
-    if (!stored.is_discarded() && campaign::sha256_hex(stored.dump()) == spec.spec_hash)
-      return c.id;
-  }
-  return std::nullopt;
-}
 
 int exit_code_for(db::CampaignStatus status) {
   switch (status) {
@@ -114,7 +103,7 @@ int run_campaign(const Args& a) {
   db::Store store(a.db);
   cli::DatabaseLock lock(a.db, "campaign run or calibrate", "; wait for it or cancel its campaign");
   std::int64_t id = 0;
-  if (const auto existing = find_campaign(store, plan.spec)) {
+  if (const auto existing = campaign::find_live_campaign(store, plan.spec)) {
     id = *existing;
     if (!a.json_out) std::cerr << "resuming campaign " << id << "\n";
   } else {
