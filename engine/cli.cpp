@@ -146,12 +146,8 @@ int cmd_sim(const std::vector<std::string>& args) {
                      .dump(2)
               << "\n";
     return worker::exit_code_for(res.status);
-  } catch (const InputError& e) {
-    std::cerr << "spreadsense sim: invalid input: " << e.what() << "\n";
-    return kExitInvalid;
-  } catch (const std::exception& e) {
-    std::cerr << "spreadsense sim: failed: " << e.what() << "\n";
-    return kExitFailure;
+  } catch (...) {
+    return report_command_exception("sim");
   }
 }
 
@@ -187,12 +183,8 @@ int cmd_analyze(const std::vector<std::string>& args) {
     summary.erase("H_map_um"), summary.erase("phi_map");
     std::cout << summary.dump(2) << "\n";
     return kExitOk;
-  } catch (const InputError& e) {
-    std::cerr << "spreadsense analyze: invalid input: " << e.what() << "\n";
-    return kExitInvalid;
-  } catch (const std::exception& e) {
-    std::cerr << "spreadsense analyze: failed: " << e.what() << "\n";
-    return kExitFailure;
+  } catch (...) {
+    return report_command_exception("analyze");
   }
 }
 

@@ -3,7 +3,10 @@
 
 #include <optional>
 
+#include <iostream>
+
 #include "engine/input_error.hpp"
+#include "engine/worker/exit_code.hpp"
 #include "engine/util/parse_int.hpp"
 
 namespace ss {
@@ -71,6 +74,18 @@ ArgsOutcome parse_args(CLI::App& app, const std::vector<std::string>& args) {
   }
   if (const auto extra = first_set_aside()) return {ArgsOutcome::Kind::unexpected, *extra};
   return {};
+}
+
+int report_command_exception(const std::string& command) {
+  try {
+    throw;
+  } catch (const InputError& e) {
+    std::cerr << "spreadsense " << command << ": invalid input: " << e.what() << "\n";
+    return kExitInvalid;
+  } catch (const std::exception& e) {
+    std::cerr << "spreadsense " << command << ": failed: " << e.what() << "\n";
+    return kExitFailure;
+  }
 }
 
 }  // namespace ss

@@ -46,4 +46,9 @@ long long integer_flag_value(const std::string& flag, const std::string& value, 
 // Parses `args` (the subcommand's arguments, without the binary and command names).
 ArgsOutcome parse_args(CLI::App& app, const std::vector<std::string>& args);
 
+// For a catch (...) around a subcommand's work: prints "spreadsense COMMAND: invalid input:
+// MESSAGE" for an InputError (exit code 2) or "spreadsense COMMAND: failed: MESSAGE" for any
+// other exception (exit code 1), and returns the exit code.
+int report_command_exception(const std::string& command);
+
 }  // namespace ss

@@ -92,12 +92,8 @@ int cmd_worker(const std::vector<std::string>& args) {
     write_file_atomic(worker::attempt_file(out_dir, worker::kResultFile), result_text(res, fault));
     print_event(worker::Event::done(res.status, res.reason));
     return worker::exit_code_for(res.status);
-  } catch (const InputError& e) {
-    std::cerr << "spreadsense worker: invalid input: " << e.what() << "\n";
-    return kExitInvalid;
-  } catch (const std::exception& e) {
-    std::cerr << "spreadsense worker: failed: " << e.what() << "\n";
-    return kExitFailure;
+  } catch (...) {
+    return report_command_exception("worker");
   }
 }
 
