@@ -1,3 +1,4 @@
+// Random sequential addition of non-overlapping spheres, from a seed (generation.hpp).
 #include "engine/generation.hpp"
 
 #include <algorithm>

@@ -1,3 +1,4 @@
+// Materials and contact parameters: validation and the equivalent quantities (material.hpp).
 #include "engine/material.hpp"
 
 #include <cmath>

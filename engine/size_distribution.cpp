@@ -1,3 +1,4 @@
+// Particle size distributions from datasheet values to number-based draws (size_distribution.hpp).
 #include "engine/size_distribution.hpp"
 
 #include <algorithm>

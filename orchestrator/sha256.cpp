@@ -1,3 +1,4 @@
+// SHA-256 (FIPS 180-4) of a byte string, as lowercase hex (sha256.hpp).
 #include "orchestrator/sha256.hpp"
 
 #include <array>

@@ -85,3 +85,9 @@ if(NOT SS_ENGINE_ONLY)
   add_test(NAME cli_messages COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/messages.sh $<TARGET_FILE:spreadsense>)
   set_tests_properties(cli_messages PROPERTIES TIMEOUT 120)
 endif()
+
+# The code's shape: file and function sizes, a comment at the top of every file.
+find_package(Python3 COMPONENTS Interpreter QUIET)
+if(Python3_FOUND)
+  add_test(NAME code_shape COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/style/code_shape.py ${PROJECT_SOURCE_DIR})
+endif()

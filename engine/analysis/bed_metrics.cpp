@@ -1,3 +1,4 @@
+// Bed quality: local height and packing density per box of the analysis zone (bed_metrics.hpp).
 #include "engine/analysis/bed_metrics.hpp"
 
 #include <algorithm>

@@ -1,3 +1,5 @@
+// The heap in front of the blade: its clusters, surface profile, recoating angles and flow zones
+// (heap_metrics.hpp).
 #include "engine/analysis/heap_metrics.hpp"
 
 #include <algorithm>

@@ -1,3 +1,4 @@
+// Size segregation: the D43 profile of the bed and the heap's small/large sample (segregation.hpp).
 #include "engine/analysis/segregation.hpp"
 
 #include <algorithm>

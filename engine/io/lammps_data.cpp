@@ -1,3 +1,4 @@
+// The strict reader and the writer of LAMMPS atom_style sphere data files (lammps_data.hpp).
 #include "engine/io/lammps_data.hpp"
 
 #include <algorithm>

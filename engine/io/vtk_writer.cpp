@@ -1,3 +1,4 @@
+// VTK XML PolyData particle snapshots and their .pvd collection (vtk_writer.hpp).
 #include "engine/io/vtk_writer.hpp"
 
 #include <sstream>

@@ -1,3 +1,5 @@
+// The Sobol sequence: Joe & Kuo direction numbers, Gray-code order, Owen scrambling
+// (sobol_sequence.hpp).
 #include "orchestrator/designs/sobol_sequence.hpp"
 
 #include <stdexcept>
