@@ -51,6 +51,12 @@ class ContactCandidates {
 
   size_t bytes() const;
 
+  // The candidates and their history for a checkpoint (see NeighbourList::state_fields).
+  template <class Archive, class Self>
+  static void state_fields(Archive& a, Self& s) {
+    a(s.offset_, s.index_, s.hx_, s.hy_, s.hz_, s.margin_, s.moved_, s.filters_);
+  }
+
  private:
   std::vector<int64_t> offset_;
   std::vector<int32_t> index_;

@@ -48,6 +48,13 @@ class ContactMonitor {
   ContactCounts counts() const { return counts_; }
   Vec3 wall_force(size_t w) const { return w < wall_force_.size() ? wall_force_[w] : Vec3{}; }
 
+  // The monitors for a checkpoint (see NeighbourList::state_fields).
+  template <class Archive, class Self>
+  static void state_fields(Archive& a, Self& s) {
+    a(s.overlap_now_, s.overlap_seen_, s.last_overlap_, s.max_overlap_seen_, s.max_overlap_time_,
+      s.counts_, s.wall_force_);
+  }
+
  private:
   std::vector<double> overlap_now_, overlap_seen_;  // [0] pairs, [1 + w] wall w
   double last_overlap_ = 0;

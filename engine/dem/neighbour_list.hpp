@@ -39,6 +39,13 @@ class NeighbourList {
 
   size_t bytes() const;
 
+  // The list's state for a checkpoint, for either direction of the archive
+  // (engine/dem/checkpoint.hpp); `Self` is const when saving.
+  template <class Archive, class Self>
+  static void state_fields(Archive& a, Self& s) {
+    a(s.offset_, s.index_, s.x0_, s.y0_, s.z0_, s.max_disp_, s.builds_);
+  }
+
  private:
   std::vector<int64_t> offset_;
   std::vector<int32_t> index_;

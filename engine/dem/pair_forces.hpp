@@ -56,6 +56,21 @@ class PairForces {
 
   size_t bytes() const;
 
+  // The shapes of the load buffers and batches for a checkpoint (their contents are scratch,
+  // rewritten by every pass; the shapes keep memory figures and reallocations as they were).
+  // The row plan is not saved: plan() makes it again from the candidates.
+  template <class Archive, class Self>
+  static void state_fields(Archive& a, Self& s) {
+    a.size_of(s.buffers_);
+    for (auto& b : s.buffers_) b.for_each([&](auto& v) { a.shape(v); });
+    a.size_of(s.batches_);
+    for (auto& b : s.batches_) {
+      uint64_t room = b.capacity();
+      a(room);
+      if constexpr (Archive::kLoading) b.resize(room);
+    }
+  }
+
  private:
   std::vector<size_t> row_split_;    // rows of each thread
   std::vector<size_t> direct_from_;  // per thread: first row written directly

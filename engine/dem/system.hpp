@@ -26,6 +26,9 @@
 
 namespace ss {
 
+class StateWriter;
+class StateReader;
+
 struct SystemConfig {
   Material material;     // the powder's
   ContactTable contact;  // po/po, po/pl, po/bl
@@ -113,6 +116,13 @@ class System {
   // Remove particles (e.g. powder that left the plate); history of the rest is kept.
   void remove_particles(const std::vector<size_t>& indices);
 
+  // Checkpoints (engine/dem/checkpoint.hpp, system_state.cpp): the whole state a run needs
+  // to continue exactly. load_state takes a System set up by the same scene (config, walls),
+  // initialized or not, and replaces its particles, lists, history, walls' motion, monitors,
+  // clock and status by the saved ones; its next step is the one the saved run would take.
+  void save_state(StateWriter& out) const;
+  void load_state(StateReader& in);
+
   // Relative vector x_j - x_i with the minimum image on periodic axes.
   Vec3 separation(size_t i, size_t j) const { return box_.separation(p_, i, j); }
 
@@ -127,6 +137,8 @@ class System {
   void build_lists();
   void filter_candidates();
   bool needs_rebuild() const;
+  template <class Archive, class Self>
+  static void state_fields(Archive& a, Self& s);
   int threads_now() const { return threads_for(p_.size(), cfg_.threads); }
   Material wall_material(const BoxWall& w) const {
     return w.has_material ? w.material : cfg_.material;

@@ -34,6 +34,14 @@ class WallCandidates {
   size_t size() const { return lists_.size(); }
   size_t bytes() const;
 
+  // Every wall's candidates and history for a checkpoint (see NeighbourList::state_fields).
+  template <class Archive, class Self>
+  static void state_fields(Archive& a, Self& s) {
+    a.size_of(s.lists_);
+    for (auto& wl : s.lists_) a(wl.index, wl.hx, wl.hy, wl.hz);
+    a(s.pos0_, s.active0_);
+  }
+
  private:
   std::vector<WallList> lists_;
   std::vector<Vec3> pos0_;        // wall lo corner at the last build
