@@ -13,6 +13,7 @@
 
 #include "engine/io/lammps_data.hpp"
 #include "engine/scene.hpp"
+#include "engine/scenes/run_checkpoints.hpp"
 #include "engine/scenes/spreading/spreading_scene.hpp"
 #include "engine/util/command_line.hpp"
 #include "engine/util/file_io.hpp"
@@ -44,6 +45,26 @@ const std::atomic<bool>* install_cancel_handler() {
   sigaction(SIGTERM, &sa, nullptr);
   sigaction(SIGINT, &sa, nullptr);
   return &g_cancel;
+}
+
+void add_checkpoint_flags(CLI::App& app, CheckpointOptions& options) {
+  add_value_flag(app, "--checkpoint", [&options](const std::string& v) {
+    if (v.empty()) throw InputError("", "--checkpoint needs a directory");
+    options.dir = v;
+  });
+  add_value_flag(app, "--checkpoint-every-steps", [&options](const std::string& v) {
+    options.every_steps = integer_flag_value("--checkpoint-every-steps", v, 1, 1000000000000LL);
+  });
+  add_value_flag(app, "--checkpoint-every-s", [&options](const std::string& v) {
+    options.every_s =
+        static_cast<double>(integer_flag_value("--checkpoint-every-s", v, 1, 100000000));
+  });
+}
+
+void finish_checkpoint_options(CheckpointOptions& options, const json& scene) {
+  if (options.dir.empty()) return;
+  if (options.every_steps == 0 && options.every_s == 0) options.every_s = 300;
+  options.scene_hash = checkpoint_scene_hash(scene);
 }
 
 void add_threads_flag(CLI::App& app, int& threads) {
@@ -101,15 +122,19 @@ int cmd_scene(const std::vector<std::string>& args) {
 }
 
 int cmd_sim(const std::vector<std::string>& args) {
-  const char* usage = "usage: spreadsense sim SCENE.json --out DIR [--threads N] [--quiet]\n";
+  const char* usage =
+      "usage: spreadsense sim SCENE.json --out DIR [--threads N] [--quiet]\n"
+      "         [--checkpoint DIR [--checkpoint-every-steps N] [--checkpoint-every-s S]]\n";
   std::string scene_path, out_dir;
   int threads = 1;
   bool quiet = false;
+  CheckpointOptions checkpoint;
   CLI::App app;
   make_strict(app);
   add_positional(app, "SCENE", scene_path);
   add_value_flag(app, "--out", [&out_dir](const std::string& v) { out_dir = v; });
   add_threads_flag(app, threads);
+  add_checkpoint_flags(app, checkpoint);
   add_switch(app, "--quiet", quiet);
   const ArgsOutcome parsed = parse_args(app, args);
   if (parsed.kind == ArgsOutcome::Kind::bad_value) {
@@ -122,7 +147,9 @@ int cmd_sim(const std::vector<std::string>& args) {
   }
   std::unique_ptr<Scene> scene;
   try {
-    scene = parse_scene(parse_json_text(read_text_file(scene_path, "scene"), scene_path));
+    const json scene_json = parse_json_text(read_text_file(scene_path, "scene"), scene_path);
+    scene = parse_scene(scene_json);
+    finish_checkpoint_options(checkpoint, scene_json);
   } catch (const InputError& e) {
     std::cerr << "spreadsense sim: invalid scene: " << e.what() << "\n";
     return kExitInvalid;
@@ -133,6 +160,7 @@ int cmd_sim(const std::vector<std::string>& args) {
     opts.threads = threads;
     opts.out_dir = out_dir;
     opts.cancel = install_cancel_handler();
+    opts.checkpoint = checkpoint;
     const bool tty = !quiet && ::isatty(STDERR_FILENO);
     if (tty) opts.progress = progress_bar;
     Result res = scene->run(opts);

@@ -2,6 +2,7 @@
 // The engine's subcommands of the `spreadsense` binary (scene, sim, worker, analyze) and the
 // pieces they share. Their exit statuses: engine/worker/exit_code.hpp.
 #include <atomic>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,8 @@ class App;
 }
 
 namespace ss {
+
+struct CheckpointOptions;
 
 int cmd_scene(const std::vector<std::string>& args);
 int cmd_sim(const std::vector<std::string>& args);
@@ -26,6 +29,11 @@ int cmd_analyze(const std::vector<std::string>& args);
 // `--threads N` on the subcommand's command line (engine/util/command_line.hpp): an integer in
 // [1, 256], else the refusal "--threads must be an integer in [1, 256], got "V"".
 void add_threads_flag(CLI::App& app, int& threads);
+// `--checkpoint DIR`, `--checkpoint-every-steps N`, `--checkpoint-every-s S` (wall clock);
+// with a directory and no interval, every 300 s (see finish_checkpoint_options).
+void add_checkpoint_flags(CLI::App& app, CheckpointOptions& options);
+// The defaults and the scene's identity, once the command line and the scene are read.
+void finish_checkpoint_options(CheckpointOptions& options, const nlohmann::json& scene);
 // From now on SIGTERM and SIGINT set the returned flag, which a run polls at step boundaries.
 const std::atomic<bool>* install_cancel_handler();
 

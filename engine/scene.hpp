@@ -32,11 +32,21 @@ struct RunProgress {
   double eta_s = -1;
 };
 
+// Where and how often a run writes checkpoints (engine/scenes/run_checkpoints.hpp). How a run
+// is executed, not what it computes: none of it is part of the scene or its hash.
+struct CheckpointOptions {
+  std::string dir;          // empty: no checkpoints, and nothing resumed
+  int64_t every_steps = 0;  // 0: not by steps
+  double every_s = 0;       // wall-clock seconds; 0: not by time
+  std::string scene_hash;   // of the resolved scene: a checkpoint of another scene is skipped
+};
+
 struct RunOptions {
   int threads = 1;
   std::string out_dir;  // where a scene may write extra files (final state, snapshots)
   std::function<void(const RunProgress&)> progress;  // called every few hundred ms at most
   const std::atomic<bool>* cancel = nullptr;       // set asynchronously to stop at a step boundary
+  CheckpointOptions checkpoint;
 };
 
 // Parameters every scene shares (physics.md / spreading-scene.md names).

@@ -10,6 +10,7 @@
 // class lists the fields of its state once, in one template (see NeighbourList::state_fields).
 #include <cstdint>
 #include <cstring>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -59,6 +60,8 @@ class StateWriter {
     put(static_cast<uint64_t>(s.size()));
     out_.append(s);
   }
+  // As MessagePack (doubles exact).
+  void put(const nlohmann::json& j) { put(nlohmann::json::to_msgpack(j)); }
   // Size, capacity, then the elements.
   template <class T>
   void put(const std::vector<T>& v) {
@@ -128,6 +131,15 @@ class StateReader {
     const uint64_t n = count(1);
     s.assign(data_.data() + pos_, n);
     pos_ += n;
+  }
+  void get(nlohmann::json& j) {
+    std::vector<uint8_t> bytes;
+    get(bytes);
+    try {
+      j = nlohmann::json::from_msgpack(bytes);
+    } catch (const nlohmann::json::exception& e) {
+      fail(std::string("bad JSON value: ") + e.what());
+    }
   }
   template <class T>
   void get(std::vector<T>& v) {

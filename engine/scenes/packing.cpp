@@ -4,12 +4,15 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <type_traits>
+#include <utility>
 
 #include "engine/generation.hpp"
 #include "engine/scene.hpp"
 #include "engine/scenes/common_presets.hpp"
 #include "engine/io/lammps_data.hpp"
 #include "engine/scenes/packing_state.hpp"
+#include "engine/scenes/run_checkpoints.hpp"
 
 namespace ss {
 namespace {
@@ -61,11 +64,30 @@ struct PackingScene : Scene {
     const double t0 = monotonic_seconds();
     int64_t done = 0;
     const double n = static_cast<double>(sys.particles().size());
+    // Checkpoints hold the System and the steps done; the loop's top is the pause point.
+    RunCheckpoints checkpoints(opts);
+    auto state = [&](auto& a, auto& s) {
+      if constexpr (std::decay_t<decltype(a)>::kLoading)
+        s.load_state(a);
+      else
+        s.save_state(a);
+      a(done);
+    };
+    if (const auto c = checkpoints.newest()) {
+      StateReader in(c->payload, "payload");
+      state(in, sys);
+      in.expect_end();
+      checkpoints.resumed_at(sys.steps());
+    }
     while (done < total && sys.status() == RunOutcome::Ok) {
+      if (!checkpoints.pause_point(sys.steps(), [&](StateWriter& out) { state(out, std::as_const(sys)); })) {
+        sys.set_status(RunOutcome::Cancelled, "cancelled");
+        break;
+      }
       const int64_t chunk = std::min<int64_t>(200, total - done);
       done += sys.run(chunk);
       prog.update("settle", sys.time(), static_cast<double>(done) / static_cast<double>(total), done);
-      if (prog.cancelled()) {
+      if (prog.cancelled() && !checkpoints.enabled()) {
         sys.set_status(RunOutcome::Cancelled, "cancelled");
         break;
       }

@@ -1,7 +1,8 @@
 // `spreadsense worker --job FILE --out DIR [--threads N]`: runs one resolved scene for the
 // orchestrator and speaks the worker protocol (engine/worker/protocol.hpp): events on stdout,
 // DIR/result.json written atomically, the exit status of the outcome; SIGTERM stops the run at
-// the next step boundary. SPREADSENSE_FAULT injects the reliability suite's faults.
+// the next step boundary (with --checkpoint, after writing a checkpoint to resume from).
+// SPREADSENSE_FAULT injects the reliability suite's faults.
 #include <signal.h>
 #include <unistd.h>
 
@@ -21,7 +22,8 @@ namespace ss {
 namespace {
 
 constexpr const char* kWorkerUsage =
-    "usage: spreadsense worker --job FILE --out DIR [--threads N]\n";
+    "usage: spreadsense worker --job FILE --out DIR [--threads N]\n"
+    "         [--checkpoint DIR [--checkpoint-every-steps N] [--checkpoint-every-s S]]\n";
 
 // std::endl: each event reaches the executor's pipe (or the Slurm task's log) at once.
 void print_event(const worker::Event& e) { std::cout << worker::to_line(e) << std::endl; }
@@ -44,11 +46,13 @@ std::string result_text(const Result& res, WorkerFault fault) {
 int cmd_worker(const std::vector<std::string>& args) {
   std::string job, out_dir;
   int threads = 1;
+  CheckpointOptions checkpoint;
   CLI::App app;
   make_strict(app);
   add_value_flag(app, "--job", [&job](const std::string& v) { job = v; });
   add_value_flag(app, "--out", [&out_dir](const std::string& v) { out_dir = v; });
   add_threads_flag(app, threads);
+  add_checkpoint_flags(app, checkpoint);
   const ArgsOutcome parsed = parse_args(app, args);
   if (parsed.kind == ArgsOutcome::Kind::bad_value) {
     std::cerr << "spreadsense worker: " << parsed.text << "\n";
@@ -62,7 +66,9 @@ int cmd_worker(const std::vector<std::string>& args) {
   std::unique_ptr<Scene> scene;
   WorkerFault fault = WorkerFault::none;
   try {
-    scene = parse_scene(parse_json_text(read_text_file(job, "job"), job));
+    const json scene_json = parse_json_text(read_text_file(job, "job"), job);
+    scene = parse_scene(scene_json);
+    finish_checkpoint_options(checkpoint, scene_json);
     fault = worker_fault_from_env(std::getenv("SPREADSENSE_FAULT"), out_dir);
   } catch (const InputError& e) {
     print_event(worker::Event::error(e.field(), e.what()));
@@ -76,6 +82,7 @@ int cmd_worker(const std::vector<std::string>& args) {
     opts.out_dir = out_dir;
     opts.cancel = cancel;
     opts.progress = print_progress;
+    opts.checkpoint = checkpoint;
     print_event(worker::Event::start(::getpid()));
     if (fault != WorkerFault::none)
       std::cerr << "spreadsense worker: SPREADSENSE_FAULT: injecting " << worker_fault_name(fault)

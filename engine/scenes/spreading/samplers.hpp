@@ -32,6 +32,11 @@ class HeapProfileSampler {
   // The angles' summaries (samples whose heap reaches the plate's far end left out), the full
   // RA_series, and the heap_profiles series.
   void write(Result& res) const;
+  // What it has taken so far, for a checkpoint (engine/dem/checkpoint.hpp archives).
+  template <class Archive, class Self>
+  static void state_fields(Archive& a, Self& s) {
+    a(s.next_, s.samples_, s.profiles_);
+  }
 
  private:
   const SpreadingParams& P_;
@@ -47,6 +52,12 @@ class FlowSnapshotSampler {
   explicit FlowSnapshotSampler(const SpreadingParams& P);
   void observe(const System& sys, double blade_front);
   void write(Result& res) const;  // only once the snapshot was taken
+  template <class Archive, class Self>
+  static void state_fields(Archive& a, Self& s) {
+    auto& f = s.flow_;
+    a(s.done_, f.blade_speed, f.indices, f.speed, f.surface_speed, f.linear, f.surface,
+      f.linear_counts, f.surface_counts, s.snapshot_);
+  }
 
  private:
   const SpreadingParams& P_;
@@ -64,6 +75,10 @@ class SmallLargeSampler {
                     const BladeTravel& travel);
   void observe(const System& sys, double blade_front);
   void write(Result& res) const;
+  template <class Archive, class Self>
+  static void state_fields(Archive& a, Self& s) {
+    a(s.next_, s.samples_);
+  }
 
  private:
   const SpreadingParams& P_;
@@ -80,6 +95,11 @@ class BladeForceSampler {
   BladeForceSampler(const SpreadingParams& P, const BladeTravel& travel);
   void observe(const Vec3& force, double time, double blade_front, bool last_step);
   void write(Result& res) const;
+  template <class Archive, class Self>
+  static void state_fields(Archive& a, Self& s) {
+    a(s.max_, s.sum_, s.win_fx_, s.win_fz_, s.win_max_, s.n_, s.win_n_, s.t_, s.x_, s.fx_, s.fz_,
+      s.fmax_);
+  }
 
  private:
   const SpreadingParams& P_;
@@ -97,6 +117,13 @@ class SweepSamplers {
   void observe(const System& sys, size_t blade_wall, double blade_front, bool last_step);
   // The segregation series only from a sound final state (as the bed's D43 profile).
   void write(Result& res, bool state_ok) const;
+  template <class Archive, class Self>
+  static void state_fields(Archive& a, Self& s) {
+    HeapProfileSampler::state_fields(a, s.heap_);
+    FlowSnapshotSampler::state_fields(a, s.flow_);
+    SmallLargeSampler::state_fields(a, s.small_large_);
+    BladeForceSampler::state_fields(a, s.blade_force_);
+  }
 
  private:
   const SpreadingParams& P_;
@@ -113,6 +140,10 @@ class EscapedPowderRemoval {
   EscapedPowderRemoval(const SpreadingParams& P, const SupplyPowder& supply);
   void remove_from(System& sys);
   size_t removed() const { return removed_; }
+  template <class Archive, class Self>
+  static void state_fields(Archive& a, Self& s) {
+    a(s.removed_);
+  }
 
  private:
   double x_beyond_, z_below_;

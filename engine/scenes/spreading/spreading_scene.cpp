@@ -100,14 +100,14 @@ Result SpreadingScene::run(const RunOptions& opts) {
   PhaseClock clock;
   const SupplyPowder supply = generate_supply(p_, powder_, c_.seed);
   SpreadingRun run(c_, p_, opts, supply, estimate()["steps"]["total"].get<int64_t>());
+  run.resume_from_checkpoint();
   clock.lap("generation");
 
   const RestOutcome rest = run.release_and_rest();
   clock.lap("release_rest");
 
   const BladeTravel travel = run.start_blade();
-  SweepSamplers samplers(p_, supply, travel);
-  const double blade_end_x = run.sweep(travel, samplers);
+  const double blade_end_x = run.sweep();
   clock.lap("spreading");
 
   run.settle();
@@ -116,7 +116,7 @@ Result SpreadingScene::run(const RunOptions& opts) {
   Result res;
   run.begin_analysis();
   analyse_final_state(res.metrics, run, p_, {supply, rest, travel, blade_end_x});
-  samplers.write(res, run.sys().status() == RunOutcome::Ok);
+  run.samplers().write(res, run.sys().status() == RunOutcome::Ok);
   clock.lap("analysis");
 
   if (!opts.out_dir.empty()) save_packing_state(opts.out_dir + "/final_state.data", run.sys());

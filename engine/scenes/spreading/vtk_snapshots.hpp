@@ -22,6 +22,13 @@ class VtkSnapshotSchedule {
   // Series vtk_snapshots (time and file of each), with vtk_snapshots_skipped saying why some
   // requested times have none; nothing when none was requested.
   void write(Result& res) const;
+  // The snapshots written so far, for a checkpoint (engine/dem/checkpoint.hpp archives).
+  template <class Archive, class Self>
+  static void state_fields(Archive& a, Self& s) {
+    a.size_of(s.written_);
+    for (auto& w : s.written_) a(w.time_s, w.file);
+    a(s.next_);
+  }
 
  private:
   std::vector<int64_t> steps_;

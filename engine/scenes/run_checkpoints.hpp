@@ -1,0 +1,60 @@
+#pragma once
+// A run's checkpoints in its --checkpoint directory: when one is due (every N steps or S
+// seconds of wall time, and when the run is cancelled), writing it beside the previous one
+// (kept until the new one is complete), and finding the newest valid one to resume from.
+// The scenes decide what goes into a checkpoint and where in their loops one may be taken
+// (their pause points); this class only keeps the files.
+#include <atomic>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "engine/dem/checkpoint.hpp"
+#include "engine/scene.hpp"
+
+namespace ss {
+
+// The scene's identity for checkpoints: an FNV-1a of its JSON text (keys sorted).
+std::string checkpoint_scene_hash(const nlohmann::json& scene);
+
+class RunCheckpoints {
+ public:
+  explicit RunCheckpoints(const RunOptions& opts);
+
+  bool enabled() const { return !o_.dir.empty(); }
+  // The newest checkpoint in the directory that matches this run (binary, threads, scene);
+  // each one skipped is reported on stderr with its reason. nullopt when there is none.
+  std::optional<Checkpoint> newest() const;
+  // Call where the run may stop and resume, at `step`, with `save(StateWriter&)` writing the
+  // run's state. Writes a checkpoint when one is due or the run was cancelled. Returns false
+  // when the run was cancelled (the caller stops it); true otherwise, and always when
+  // checkpointing is off (the scene's own cancellation then applies).
+  template <class Save>
+  bool pause_point(int64_t step, Save&& save) {
+    if (!enabled()) return true;
+    const bool cancelled = cancel_ && cancel_->load();
+    if (cancelled || due(step)) {
+      if (step != last_step_ || !written_) {
+        StateWriter out;
+        save(out);
+        write(step, out.bytes());
+      }
+    }
+    return !cancelled;
+  }
+  // After a resume from `step`: the next checkpoint is counted from there.
+  void resumed_at(int64_t step) { last_step_ = step, written_ = true; }
+
+ private:
+  bool due(int64_t step) const;
+  void write(int64_t step, const std::string& payload);
+
+  CheckpointOptions o_;
+  CheckpointHeader header_;
+  const std::atomic<bool>* cancel_;
+  int64_t last_step_ = 0;
+  double last_time_;
+  bool written_ = false;
+};
+
+}  // namespace ss
