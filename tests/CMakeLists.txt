@@ -84,6 +84,10 @@ endif()
 if(NOT SS_ENGINE_ONLY)
   add_test(NAME cli_messages COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/messages.sh $<TARGET_FILE:spreadsense>)
   set_tests_properties(cli_messages PROPERTIES TIMEOUT 120)
+  # `sim --checkpoint` stopped (SIGTERM, SIGKILL, a damaged checkpoint) and resumed gives the
+  # uninterrupted run's result and final state (tests/cli/checkpoint_resume.sh).
+  add_test(NAME cli_checkpoint_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/checkpoint_resume.sh $<TARGET_FILE:spreadsense>)
+  set_tests_properties(cli_checkpoint_resume PROPERTIES TIMEOUT 600)
 endif()
 
 # The code's shape: file and function sizes, a comment at the top of every file.

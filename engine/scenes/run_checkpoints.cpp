@@ -48,7 +48,16 @@ RunCheckpoints::RunCheckpoints(const RunOptions& opts)
       header_{checkpoint_build_id(), std::max(1, opts.threads), opts.checkpoint.scene_hash, 0},
       cancel_(opts.cancel),
       last_time_(monotonic_seconds()) {
-  if (enabled()) make_directories(o_.dir);
+  if (!enabled()) return;
+  make_directories(o_.dir);
+  // Temporary files of writes that a kill interrupted (write_file_atomic names them
+  // NAME.tmp.PID) are never read; remove them.
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(o_.dir, ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.starts_with(kPrefix) && n.find(std::string(kSuffix) + ".tmp.") != std::string::npos)
+      std::filesystem::remove(e.path(), ec);
+  }
 }
 
 std::optional<Checkpoint> RunCheckpoints::newest() const {
