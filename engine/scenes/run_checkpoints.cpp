@@ -45,10 +45,11 @@ std::string checkpoint_scene_hash(const nlohmann::json& scene) {
 
 RunCheckpoints::RunCheckpoints(const RunOptions& opts)
     : o_(opts.checkpoint),
-      header_{checkpoint_build_id(), std::max(1, opts.threads), opts.checkpoint.scene_hash, 0},
+      header_{"", std::max(1, opts.threads), opts.checkpoint.scene_hash, 0},
       cancel_(opts.cancel),
       last_time_(monotonic_seconds()) {
-  if (!enabled()) return;
+  if (!enabled()) return;  // nothing read or written (not even this binary's identity)
+  header_.build_id = checkpoint_build_id();
   make_directories(o_.dir);
   // Temporary files of writes that a kill interrupted (write_file_atomic names them
   // NAME.tmp.PID) are never read; remove them.
