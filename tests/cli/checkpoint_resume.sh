@@ -49,6 +49,22 @@ echo "stopped $stops times, then completed; resumed at:" \
 grep -q "resuming from ck/checkpoint-step-" stopped.err || fail "no resume was reported"
 same stopped
 
+# Stopped in the settle (from about step 62300): SIGTERM once a checkpoint past 63000 exists.
+"$bin" sim smoke.json --out settled --quiet --checkpoint ck3 --checkpoint-every-steps 1000 \
+  > /dev/null 2> /dev/null &
+pid=$!
+while kill -0 "$pid" 2> /dev/null; do
+  ls ck3 2> /dev/null | grep -q "checkpoint-step-0*6[3-9][0-9][0-9][0-9]\." && break
+  sleep 0.05
+done
+kill -TERM "$pid" 2> /dev/null
+wait "$pid"
+[ "$?" = 4 ] || fail "the run stopped in the settle did not end as cancelled"
+"$bin" sim smoke.json --out settled --quiet --checkpoint ck3 > /dev/null 2> settled.err ||
+  fail "the run resumed in the settle"
+grep -o "resuming from .*" settled.err
+same settled
+
 # SIGKILL (no checkpoint on the way out), then the newest checkpoint damaged: the previous one
 # is used.
 "$bin" sim smoke.json --out killed --quiet --checkpoint ck2 --checkpoint-every-steps 3000 \
