@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "engine/util/file_io.hpp"
+
 namespace ss {
 
 VtkSnapshotSchedule::VtkSnapshotSchedule(const std::vector<double>& times_s, double dt,
@@ -12,7 +14,7 @@ VtkSnapshotSchedule::VtkSnapshotSchedule(const std::vector<double>& times_s, dou
     : out_dir_(std::move(out_dir)) {
   for (double t : times_s) steps_.push_back(std::llround(t / dt));
   if (!steps_.empty() && !out_dir_.empty())
-    std::filesystem::create_directories(out_dir_ + "/snapshots");
+    make_directories(out_dir_ + "/snapshots");
 }
 
 void VtkSnapshotSchedule::take_due(const System& sys) {
