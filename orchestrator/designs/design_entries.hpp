@@ -24,6 +24,17 @@ inline DesignField seed_field() {
           .store = [](DesignSpec& s, long long v) { s.seed = static_cast<std::uint64_t>(v); }};
 }
 
+// `n`, the sample count of a sampling design (lhs: points, sobol: base samples), required.
+inline DesignField sample_count_field(const char* label, long long min) {
+  return {.name = "n",
+          .label = label,
+          .min = min,
+          .max = 10000000,
+          .fallback = std::nullopt,
+          .suggested = 64,
+          .store = [](DesignSpec& s, long long v) { s.n = static_cast<std::size_t>(v); }};
+}
+
 // The point means of a sampling design's metric, or empty with a note that `section` skips it.
 std::vector<double> means_or_note(const PointValues& values, const std::string& metric,
                                   const std::string& section, std::vector<std::string>& notes);

@@ -42,14 +42,7 @@ json analyse(const CampaignPlan& plan, const PointValues& values, const std::str
 DesignEntry lhs_design() {
   DesignEntry e;
   e.name = "lhs";
-  e.fields = {{.name = "n",
-               .label = "n (points)",
-               .min = 1,
-               .max = 10000000,
-               .fallback = std::nullopt,
-               .suggested = 64,
-               .store = [](DesignSpec& s, long long v) { s.n = static_cast<std::size_t>(v); }},
-              seed_field()};
+  e.fields = {sample_count_field("n (points)", 1), seed_field()};
   e.rows = rows;
   e.expand = expand;
   e.report_section = "regression";

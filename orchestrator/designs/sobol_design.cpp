@@ -37,14 +37,7 @@ json analyse(const CampaignPlan& plan, const PointValues& values, const std::str
 DesignEntry sobol_design() {
   DesignEntry e;
   e.name = "sobol";
-  e.fields = {{.name = "n",
-               .label = "n (base samples)",
-               .min = 2,
-               .max = 10000000,
-               .fallback = std::nullopt,
-               .suggested = 64,
-               .store = [](DesignSpec& s, long long v) { s.n = static_cast<std::size_t>(v); }},
-              seed_field()};
+  e.fields = {sample_count_field("n (base samples)", 2), seed_field()};
   e.rows = rows;
   e.expand = expand;
   e.report_section = "sobol";
