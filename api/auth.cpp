@@ -1,7 +1,7 @@
 // Bearer-token checks of api/auth.hpp.
 #include "api/auth.hpp"
 
-#include "orchestrator/sha256.hpp"
+#include "engine/util/sha256.hpp"
 
 namespace ss::api {
 
@@ -31,7 +31,7 @@ std::optional<Response> token_refusal(const std::string& token, const Request& r
 bool constant_time_equal(const std::string& a, const std::string& b) {
   // Compare SHA-256 digests: equal length, and the time does not depend on the first mismatch
   // or reveal the token's length.
-  const std::string da = campaign::sha256_hex(a), db_ = campaign::sha256_hex(b);
+  const std::string da = sha256_hex(a), db_ = sha256_hex(b);
   unsigned diff = 0;
   for (std::size_t i = 0; i < da.size(); ++i)
     diff |= static_cast<unsigned char>(da[i]) ^ static_cast<unsigned char>(db_[i]);

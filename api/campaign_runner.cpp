@@ -109,6 +109,7 @@ void CampaignRunner::loop() {
       campaign::SchedulerOptions so;
       so.max_attempts = spec.limits.max_attempts;
       so.run_timeout_s = spec.limits.run_timeout_s;
+      so.checkpoints = spec.limits.checkpoints;
       so.stop = &stop_;
       campaign::Scheduler scheduler(*store, *executor, so);
       const auto status = scheduler.run(next->id);

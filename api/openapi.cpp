@@ -73,7 +73,9 @@ constexpr const char* kDocument = R"JSON({
                          "new_generation": {"type": "integer"}, "every_point": {"type": "boolean"}}},
           "metrics": {"type": "array", "items": {"type": "string"}},
           "limits": {"type": "object", "properties": {"max_runs": {"type": "integer"},
-                     "run_timeout_s": {"type": "number"}, "max_attempts": {"type": "integer"}}}
+                     "run_timeout_s": {"type": "number"}, "max_attempts": {"type": "integer"},
+                     "checkpoints": {"type": "boolean"}, "checkpoint_every_s": {"type": "integer", "minimum": 1},
+                     "checkpoint_every_steps": {"type": "integer", "minimum": 1}, "keep_checkpoint": {"type": "boolean"}}}
         }
       },
       "CampaignState": {
@@ -137,7 +139,9 @@ constexpr const char* kDocument = R"JSON({
             "seed": {"type": "integer", "minimum": 0}, "xtol": {"type": "number"}, "surrogate": {"type": "object"}}},
           "analysis": {"type": "object", "properties": {"fd_step": {"type": "number"}, "replicates": {"type": "integer"},
                                                         "identifiability_threshold": {"type": "number"}}},
-          "limits": {"type": "object", "properties": {"run_timeout_s": {"type": "number"}, "max_attempts": {"type": "integer"}}}
+          "limits": {"type": "object", "properties": {"run_timeout_s": {"type": "number"}, "max_attempts": {"type": "integer"},
+                     "checkpoints": {"type": "boolean"}, "checkpoint_every_s": {"type": "integer", "minimum": 1},
+                     "checkpoint_every_steps": {"type": "integer", "minimum": 1}, "keep_checkpoint": {"type": "boolean"}}}
         }
       },
       "CalibrationState": {

@@ -61,10 +61,19 @@ void add_checkpoint_flags(CLI::App& app, CheckpointOptions& options) {
   });
 }
 
-void finish_checkpoint_options(CheckpointOptions& options, const json& scene) {
+void finish_checkpoint_options(CheckpointOptions& options, const json& scene_json,
+                               const Scene& scene) {
   if (options.dir.empty()) return;
-  if (options.every_steps == 0 && options.every_s == 0) options.every_s = 300;
-  options.scene_hash = checkpoint_scene_hash(scene);
+  if (options.every_steps == 0 && options.every_s == 0) {
+    // A run estimated to finish within kShortRunS is only checkpointed when it is stopped; a
+    // kind without an estimate is treated as long.
+    const json e = scene.estimate();
+    const bool is_short = e.is_object() && e.contains("wall_time_s") &&
+                          e["wall_time_s"].is_number() &&
+                          e["wall_time_s"].get<double>() <= kShortRunS;
+    options.every_s = is_short ? 0 : kDefaultCheckpointEveryS;
+  }
+  options.scene_hash = checkpoint_scene_hash(scene_json);
 }
 
 void add_threads_flag(CLI::App& app, int& threads) {
@@ -149,7 +158,7 @@ int cmd_sim(const std::vector<std::string>& args) {
   try {
     const json scene_json = parse_json_text(read_text_file(scene_path, "scene"), scene_path);
     scene = parse_scene(scene_json);
-    finish_checkpoint_options(checkpoint, scene_json);
+    finish_checkpoint_options(checkpoint, scene_json, *scene);
   } catch (const InputError& e) {
     std::cerr << "spreadsense sim: invalid scene: " << e.what() << "\n";
     return kExitInvalid;

@@ -15,6 +15,7 @@ class App;
 namespace ss {
 
 struct CheckpointOptions;
+class Scene;
 
 int cmd_scene(const std::vector<std::string>& args);
 int cmd_sim(const std::vector<std::string>& args);
@@ -30,10 +31,15 @@ int cmd_analyze(const std::vector<std::string>& args);
 // [1, 256], else the refusal "--threads must be an integer in [1, 256], got "V"".
 void add_threads_flag(CLI::App& app, int& threads);
 // `--checkpoint DIR`, `--checkpoint-every-steps N`, `--checkpoint-every-s S` (wall clock);
-// with a directory and no interval, every 300 s (see finish_checkpoint_options).
+// with a directory and no interval, see finish_checkpoint_options.
 void add_checkpoint_flags(CLI::App& app, CheckpointOptions& options);
+// With a directory and no interval: every kDefaultCheckpointEveryS seconds, unless the scene's
+// estimate says the run takes at most kShortRunS (then only when it is stopped: SIGTERM).
+inline constexpr double kDefaultCheckpointEveryS = 300;
+inline constexpr double kShortRunS = 600;
 // The defaults and the scene's identity, once the command line and the scene are read.
-void finish_checkpoint_options(CheckpointOptions& options, const nlohmann::json& scene);
+void finish_checkpoint_options(CheckpointOptions& options, const nlohmann::json& scene_json,
+                               const Scene& scene);
 // From now on SIGTERM and SIGINT set the returned flag, which a run polls at step boundaries.
 const std::atomic<bool>* install_cancel_handler();
 

@@ -47,6 +47,7 @@ struct RunOptions {
   std::function<void(const RunProgress&)> progress;  // called every few hundred ms at most
   const std::atomic<bool>* cancel = nullptr;       // set asynchronously to stop at a step boundary
   CheckpointOptions checkpoint;
+  std::function<void(int64_t step)> resumed;  // called once a run resumed from a checkpoint
 };
 
 // Parameters every scene shares (physics.md / spreading-scene.md names).

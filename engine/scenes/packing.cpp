@@ -97,6 +97,7 @@ struct PackingScene : Scene {
     Result res;
     measure(sys, res);
     finish_result(res, sys, wall, done);
+    if (checkpoints.enabled()) res.timings["checkpoints"] = checkpoints.summary();
     if (!opts.out_dir.empty()) save_packing_state(opts.out_dir + "/final_state.data", sys);
     return res;
   }

@@ -7,9 +7,9 @@
 #include <iostream>
 #include <vector>
 
-#include "engine/util/checksum.hpp"
 #include "engine/util/clock.hpp"
 #include "engine/util/file_io.hpp"
+#include "engine/util/sha256.hpp"
 
 namespace ss {
 
@@ -40,13 +40,14 @@ std::vector<std::string> checkpoint_files(const std::string& dir) {
 }  // namespace
 
 std::string checkpoint_scene_hash(const nlohmann::json& scene) {
-  return "fnv1a64-" + hex64(fnv1a64(scene.dump()));
+  return "sha256-" + sha256_hex(scene.dump());
 }
 
 RunCheckpoints::RunCheckpoints(const RunOptions& opts)
     : o_(opts.checkpoint),
       header_{"", std::max(1, opts.threads), opts.checkpoint.scene_hash, 0},
       cancel_(opts.cancel),
+      on_resumed_(opts.resumed),
       last_time_(monotonic_seconds()) {
   if (!enabled()) return;  // nothing read or written (not even this binary's identity)
   header_.build_id = checkpoint_build_id();
@@ -81,7 +82,25 @@ bool RunCheckpoints::due(int64_t step) const {
   return o_.every_s > 0 && monotonic_seconds() - last_time_ >= o_.every_s;
 }
 
+void RunCheckpoints::resumed_at(int64_t step) {
+  last_step_ = step;
+  written_ = true;
+  resumed_from_ = step;
+  if (on_resumed_) on_resumed_(step);
+}
+
+nlohmann::json RunCheckpoints::summary() const {
+  nlohmann::json j = {{"written", written_count_},
+                      {"write_s", write_s_},
+                      {"last_bytes", last_bytes_},
+                      {"every_s", o_.every_s},
+                      {"every_steps", o_.every_steps}};
+  j["resumed_from_step"] = resumed_from_ >= 0 ? nlohmann::json(resumed_from_) : nlohmann::json();
+  return j;
+}
+
 void RunCheckpoints::write(int64_t step, const std::string& payload) {
+  const double t0 = monotonic_seconds();
   CheckpointHeader h = header_;
   h.step = step;
   write_checkpoint(o_.dir + "/" + file_name(step), h, payload);
@@ -101,6 +120,9 @@ void RunCheckpoints::write(int64_t step, const std::string& payload) {
   last_step_ = step;
   last_time_ = monotonic_seconds();
   written_ = true;
+  ++written_count_;
+  write_s_ += last_time_ - t0;
+  last_bytes_ = payload.size();
 }
 
 }  // namespace ss

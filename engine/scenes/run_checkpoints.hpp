@@ -6,6 +6,7 @@
 // (their pause points); this class only keeps the files.
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 
@@ -14,7 +15,8 @@
 
 namespace ss {
 
-// The scene's identity for checkpoints: an FNV-1a of its JSON text (keys sorted).
+// The scene's identity for checkpoints: the SHA-256 of its JSON text (keys sorted), as a
+// campaign's run hash is (orchestrator/campaign/campaign_plan.cpp), prefixed "sha256-".
 std::string checkpoint_scene_hash(const nlohmann::json& scene);
 
 class RunCheckpoints {
@@ -42,8 +44,12 @@ class RunCheckpoints {
     }
     return !cancelled;
   }
-  // After a resume from `step`: the next checkpoint is counted from there.
-  void resumed_at(int64_t step) { last_step_ = step, written_ = true; }
+  // After a resume from `step`: the next checkpoint is counted from there; tells
+  // RunOptions::resumed.
+  void resumed_at(int64_t step);
+  // For the result's timings.checkpoints: {"resumed_from_step" (null if none), "written",
+  // "write_s" (wall time spent writing), "last_bytes", "every_s", "every_steps"}.
+  nlohmann::json summary() const;
 
  private:
   bool due(int64_t step) const;
@@ -52,7 +58,12 @@ class RunCheckpoints {
   CheckpointOptions o_;
   CheckpointHeader header_;
   const std::atomic<bool>* cancel_;
+  std::function<void(int64_t)> on_resumed_;
   int64_t last_step_ = 0;
+  int64_t resumed_from_ = -1;
+  int64_t written_count_ = 0;
+  double write_s_ = 0;
+  size_t last_bytes_ = 0;
   double last_time_;
   bool written_ = false;
 };

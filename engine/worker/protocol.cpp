@@ -42,14 +42,28 @@ std::string attempt_file(std::string_view dir, std::string_view name) {
   return path;
 }
 
-std::vector<std::string> worker_command(const std::string& binary, const std::string& job_file,
-                                        const std::string& out_dir, std::string_view threads) {
-  return {binary, "worker", "--job", job_file, "--out", out_dir, "--threads", std::string(threads)};
+std::string checkpoint_dir(std::string_view root, std::string_view hash) {
+  return attempt_file(job_dir(root, hash), kCheckpointDir);
 }
 
 std::vector<std::string> worker_command(const std::string& binary, const std::string& job_file,
-                                        const std::string& out_dir, int threads) {
-  return worker_command(binary, job_file, out_dir, std::string_view(std::to_string(threads)));
+                                        const std::string& out_dir, std::string_view threads,
+                                        const WorkerCheckpointArgs& checkpoint) {
+  std::vector<std::string> argv = {binary,  "worker",  "--job",     job_file,
+                                   "--out", out_dir,   "--threads", std::string(threads)};
+  if (checkpoint.dir.empty()) return argv;
+  argv.insert(argv.end(), {"--checkpoint", checkpoint.dir});
+  if (checkpoint.every_s != "0") argv.insert(argv.end(), {"--checkpoint-every-s", checkpoint.every_s});
+  if (checkpoint.every_steps != "0")
+    argv.insert(argv.end(), {"--checkpoint-every-steps", checkpoint.every_steps});
+  return argv;
+}
+
+std::vector<std::string> worker_command(const std::string& binary, const std::string& job_file,
+                                        const std::string& out_dir, int threads,
+                                        const WorkerCheckpointArgs& checkpoint) {
+  return worker_command(binary, job_file, out_dir, std::string_view(std::to_string(threads)),
+                        checkpoint);
 }
 
 Event Event::start(std::int64_t pid) {
@@ -68,6 +82,13 @@ Event Event::progress(std::string phase, double sim_time_s, double fraction,
   e.fraction = fraction;
   e.particle_steps_per_s = particle_steps_per_s;
   e.eta_s = eta_s;
+  return e;
+}
+
+Event Event::resumed(std::int64_t step) {
+  Event e;
+  e.kind = Kind::resumed;
+  e.step = step;
   return e;
 }
 
@@ -99,6 +120,8 @@ std::string to_line(const Event& e) {
                   {"particle_steps_per_s", e.particle_steps_per_s},
                   {"eta_s", e.eta_s}}
           .dump();
+    case Event::Kind::resumed:
+      return json{{"event", "resumed"}, {"step", e.step}}.dump();
     case Event::Kind::done:
       return json{{"event", "done"}, {"status", e.status}, {"reason", e.reason}}.dump();
     case Event::Kind::error:
@@ -119,6 +142,8 @@ std::optional<Event> parse_event_line(std::string_view line) {
       e = Event::progress(j.value("phase", ""), j.value("sim_time_s", 0.0),
                           j.value("fraction", 0.0), j.value("particle_steps_per_s", 0.0),
                           j.value("eta_s", -1.0));
+    } else if (kind == "resumed") {
+      e = Event::resumed(j.value("step", std::int64_t{0}));
     } else if (kind == "done") {
       e.kind = Event::Kind::done;
       e.status = j.value("status", "");

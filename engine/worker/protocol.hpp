@@ -5,11 +5,15 @@
 //
 // Job folder: <root>/<hash>/job.json is the resolved scene; each attempt works in
 // <root>/<hash>/attempt-N/ and leaves result.json there (written by rename, so it is whole or
-// absent), with the worker's stdout.log and stderr.log where the executor keeps them.
+// absent), with the worker's stdout.log and stderr.log where the executor keeps them. The
+// run's checkpoints are in <root>/<hash>/checkpoints/, shared by its attempts: an attempt
+// resumes from the newest valid one that an earlier attempt (or an earlier try of the same
+// attempt, after a Slurm time limit) left.
 //
 // Events, one JSON object per line (keys in this order when printed):
 //   {"event":"start","pid":P}
 //   {"eta_s":E,"event":"progress","fraction":F,"particle_steps_per_s":R,"phase":"...","sim_time_s":T}
+//   {"event":"resumed","step":N}   (continuing from a checkpoint of step N)
 //   {"event":"done","reason":"...","status":"ok|unstable|failed|cancelled"}
 //   {"event":"error","field":"...","message":"..."}   (the job was refused; exit kExitInvalid)
 #include <cstdint>
@@ -30,6 +34,7 @@ inline constexpr std::string_view kResultFile = "result.json";
 inline constexpr std::string_view kStdoutLog = "stdout.log";
 inline constexpr std::string_view kStderrLog = "stderr.log";
 inline constexpr std::string_view kAttemptPrefix = "attempt-";
+inline constexpr std::string_view kCheckpointDir = "checkpoints";
 inline constexpr std::size_t kMaxHashLength = 128;  // lowercase hex
 inline constexpr int kMaxAttempt = 999999999;       // 9 digits
 
@@ -46,19 +51,30 @@ std::string attempt_dir(std::string_view root, std::string_view hash, std::strin
 std::string attempt_dir(std::string_view root, std::string_view hash, int attempt);
 // A file of an attempt folder: `dir`/`name`.
 std::string attempt_file(std::string_view dir, std::string_view name);
+// The run's checkpoint folder, <root>/<hash>/checkpoints.
+std::string checkpoint_dir(std::string_view root, std::string_view hash);
 
-// --- the command line: `BINARY worker --job FILE --out DIR --threads N` (threads as text, so
-// the Slurm task script can pass a shell variable)
+// --- the command line: `BINARY worker --job FILE --out DIR --threads N` and, with a
+// checkpoint folder, `--checkpoint DIR` and the intervals that are not "0" (values as text, so
+// the Slurm task script can pass shell variables; "0": the worker's default).
+struct WorkerCheckpointArgs {
+  std::string dir;  // empty: no checkpoints
+  std::string every_s = "0";
+  std::string every_steps = "0";
+};
 std::vector<std::string> worker_command(const std::string& binary, const std::string& job_file,
-                                        const std::string& out_dir, std::string_view threads);
+                                        const std::string& out_dir, std::string_view threads,
+                                        const WorkerCheckpointArgs& checkpoint = {});
 std::vector<std::string> worker_command(const std::string& binary, const std::string& job_file,
-                                        const std::string& out_dir, int threads);
+                                        const std::string& out_dir, int threads,
+                                        const WorkerCheckpointArgs& checkpoint = {});
 
 // --- events
 struct Event {
-  enum class Kind { start, progress, done, error };
+  enum class Kind { start, progress, resumed, done, error };
   Kind kind = Kind::progress;
-  std::int64_t pid = 0;  // start
+  std::int64_t pid = 0;   // start
+  std::int64_t step = 0;  // resumed
   std::string phase;     // progress
   double sim_time_s = 0, fraction = 0, particle_steps_per_s = 0, eta_s = -1;
   std::string status, reason;  // done: run_outcome_name and why
@@ -67,6 +83,7 @@ struct Event {
   static Event start(std::int64_t pid);
   static Event progress(std::string phase, double sim_time_s, double fraction,
                         double particle_steps_per_s, double eta_s);
+  static Event resumed(std::int64_t step);
   static Event done(RunOutcome outcome, std::string reason);
   static Event error(std::string field, std::string message);
 };

@@ -68,7 +68,7 @@ int cmd_worker(const std::vector<std::string>& args) {
   try {
     const json scene_json = parse_json_text(read_text_file(job, "job"), job);
     scene = parse_scene(scene_json);
-    finish_checkpoint_options(checkpoint, scene_json);
+    finish_checkpoint_options(checkpoint, scene_json, *scene);
     fault = worker_fault_from_env(std::getenv("SPREADSENSE_FAULT"), out_dir);
   } catch (const InputError& e) {
     print_event(worker::Event::error(e.field(), e.what()));
@@ -83,6 +83,7 @@ int cmd_worker(const std::vector<std::string>& args) {
     opts.cancel = cancel;
     opts.progress = print_progress;
     opts.checkpoint = checkpoint;
+    opts.resumed = [](int64_t step) { print_event(worker::Event::resumed(step)); };
     print_event(worker::Event::start(::getpid()));
     if (fault != WorkerFault::none)
       std::cerr << "spreadsense worker: SPREADSENSE_FAULT: injecting " << worker_fault_name(fault)

@@ -5,7 +5,7 @@
 #include <map>
 
 #include "engine/scene.hpp"
-#include "orchestrator/sha256.hpp"
+#include "engine/util/sha256.hpp"
 
 namespace ss::calibration {
 
@@ -196,9 +196,7 @@ AnalysisSpec parse_analysis(ObjectReader r) {
 
 campaign::LimitsSpec parse_limits(ObjectReader r) {
   campaign::LimitsSpec s;
-  const double default_timeout = s.run_timeout_s;
-  s.run_timeout_s = r.number_excl("run_timeout_s", 0, true, 1e7, false, &default_timeout);
-  s.max_attempts = static_cast<int>(r.integer_or("max_attempts", 3, 1, 100));
+  campaign::parse_run_limits(r, s);
   r.finish();
   return s;
 }
@@ -270,7 +268,7 @@ CalibrationSpec parse_calibration_spec(const json& j) {
     }
   }
   s.source = j;
-  s.spec_hash = campaign::sha256_hex(j.dump());
+  s.spec_hash = sha256_hex(j.dump());
   return s;
 }
 

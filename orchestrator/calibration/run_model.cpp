@@ -135,6 +135,7 @@ void RunModel::Impl::run(const std::vector<db::PointRun>& to_run) {
   campaign::SchedulerOptions so;
   so.max_attempts = spec.limits.max_attempts;
   so.run_timeout_s = spec.limits.run_timeout_s;
+  so.checkpoints = spec.limits.checkpoints;
   so.poll_s = options.poll_s;
   so.store_check_s = options.store_check_s;
   so.stop = options.stop;

@@ -7,7 +7,7 @@
 #include <limits>
 
 #include "orchestrator/campaign/campaign_plan.hpp"
-#include "orchestrator/sha256.hpp"
+#include "engine/util/sha256.hpp"
 #include "engine/util/json_number.hpp"
 
 namespace ss::calibration {
@@ -104,7 +104,7 @@ Submitted submit_calibration(db::Store& store, const CalibrationSpec& spec) {
   for (const auto& c : store.list_calibrations()) {
     if (c.name != spec.name || c.status == db::CalibrationStatus::cancelled) continue;
     const auto stored = json::parse(c.spec_json, nullptr, false);
-    if (!stored.is_discarded() && campaign::sha256_hex(stored.dump()) == spec.spec_hash)
+    if (!stored.is_discarded() && sha256_hex(stored.dump()) == spec.spec_hash)
       return {c.id, true};
   }
   return {store.create_calibration(spec.name, spec.source.dump()), false};

@@ -6,7 +6,7 @@
 
 #include "engine/scene.hpp"
 #include "orchestrator/designs/registry.hpp"
-#include "orchestrator/sha256.hpp"
+#include "engine/util/sha256.hpp"
 
 namespace ss::campaign {
 

@@ -9,7 +9,7 @@
 
 #include "engine/scene.hpp"
 #include "orchestrator/designs/registry.hpp"
-#include "orchestrator/sha256.hpp"
+#include "engine/util/sha256.hpp"
 
 namespace ss::campaign {
 
@@ -137,9 +137,7 @@ ReplicateSpec parse_replicates(ObjectReader r) {
 LimitsSpec parse_limits(ObjectReader r) {
   LimitsSpec s;
   s.max_runs = static_cast<std::size_t>(r.integer_or("max_runs", 10000, 1, 10000000));
-  const double default_timeout = s.run_timeout_s;
-  s.run_timeout_s = r.number_excl("run_timeout_s", 0, true, 1e7, false, &default_timeout);
-  s.max_attempts = static_cast<int>(r.integer_or("max_attempts", 3, 1, 100));
+  parse_run_limits(r, s);
   r.finish();
   return s;
 }
@@ -243,6 +241,17 @@ void check_factor_value(const json& base, const FactorSpec& f, double value,
 bool factors_overlap(const FactorSpec& a, const FactorSpec& b) {
   if (a.param != b.param) return false;
   return a.contact == b.contact || a.contact == "all" || b.contact == "all";
+}
+
+void parse_run_limits(ObjectReader& r, LimitsSpec& s) {
+  const double default_timeout = s.run_timeout_s;
+  s.run_timeout_s = r.number_excl("run_timeout_s", 0, true, 1e7, false, &default_timeout);
+  s.max_attempts = static_cast<int>(r.integer_or("max_attempts", 3, 1, 100));
+  CheckpointPolicy& c = s.checkpoints;
+  c.enabled = r.boolean_or("checkpoints", true);
+  c.every_s = r.integer_or("checkpoint_every_s", 0, 1, 100000000);
+  c.every_steps = r.integer_or("checkpoint_every_steps", 0, 1, 1000000000000LL);
+  c.keep_last = r.boolean_or("keep_checkpoint", false);
 }
 
 bool is_contact_param(const std::string& param) {

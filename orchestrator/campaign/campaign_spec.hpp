@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "engine/input_error.hpp"
+#include "orchestrator/execution/executor.hpp"
 
 namespace ss::campaign {
 
@@ -50,7 +51,14 @@ struct LimitsSpec {
   std::size_t max_runs = 10000;  // refuse designs that would make more runs than this
   double run_timeout_s = 3600;   // per attempt; SIGTERM, then SIGKILL after a grace period
   int max_attempts = 3;          // launches of one run before it is marked failed
+  // checkpoints (bool, default true), checkpoint_every_s, checkpoint_every_steps,
+  // keep_checkpoint (bool, default false)
+  CheckpointPolicy checkpoints;
 };
+
+// The keys of `limits` that say how runs execute (run_timeout_s, max_attempts and the
+// checkpoint keys), shared by campaign and calibration files; the reader is left open.
+void parse_run_limits(ObjectReader& r, LimitsSpec& limits);
 
 struct CampaignSpec {
   std::string name;

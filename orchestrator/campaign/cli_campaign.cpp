@@ -125,6 +125,7 @@ int run_campaign(const Args& a) {
     campaign::SchedulerOptions options;
     options.max_attempts = plan.spec.limits.max_attempts;
     options.run_timeout_s = plan.spec.limits.run_timeout_s;
+    options.checkpoints = plan.spec.limits.checkpoints;
     options.stop = &g_stop;
     const bool tty = !a.json_out && ::isatty(STDERR_FILENO);
     if (tty) options.on_progress = progress_bar;

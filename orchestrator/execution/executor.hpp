@@ -10,11 +10,21 @@
 
 namespace ss::campaign {
 
+// How a campaign's workers checkpoint (the campaign's `limits`). Never part of a run's identity.
+struct CheckpointPolicy {
+  bool enabled = true;  // workers checkpoint into the run's folder; a new attempt resumes there
+  std::int64_t every_s = 0;      // wall-clock seconds; 0: the worker's default (300 s for a
+                                 // run estimated over 10 min, else only when it is stopped)
+  std::int64_t every_steps = 0;  // 0: not by steps
+  bool keep_last = false;        // keep the newest checkpoint once the result is stored
+};
+
 struct Job {
   std::string run_hash;    // also names the job's directory
   std::string scene_json;  // the resolved scene, written to the job file
   int attempt = 1;         // the store's attempts count after the claim: one out dir per attempt
   double timeout_s = 3600;
+  CheckpointPolicy checkpoints;
 };
 
 // The executor's name for a submitted job: a local pid, a Slurm job id. `id` fits the store's
@@ -41,6 +51,7 @@ struct FinishedJob {
   bool cancelled = false;   // stopped by cancel()
   std::string result_path;  // where the worker writes result.json (may not exist)
   std::string error;        // the worker's {"event":"error"} message or stderr tail, if any
+  std::int64_t resumed_from_step = -1;  // the worker's {"event":"resumed"}; -1: from the start
   double wall_s = 0;
 };
 
@@ -66,6 +77,12 @@ class Executor {
   // After an orchestrator restart: where this job's worker writes its result.json, so a run that
   // finished while no orchestrator was watching keeps its result; empty where it cannot tell.
   virtual std::string result_path(const Job& job) const {
+    (void)job;
+    return {};
+  }
+  // The run's checkpoint folder (shared by its attempts), which the scheduler clears once the
+  // result is stored; empty where it cannot reach it.
+  virtual std::string checkpoint_dir(const Job& job) const {
     (void)job;
     return {};
   }

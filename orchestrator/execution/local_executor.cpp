@@ -68,9 +68,15 @@ JobHandle LocalExecutor::submit(const Job& job) {
   // Never read a previous run's result.
   std::remove(worker::attempt_file(out_dir, worker::kResultFile).c_str());
 
+  worker::WorkerCheckpointArgs checkpoint;
+  if (job.checkpoints.enabled) {
+    checkpoint.dir = worker::checkpoint_dir(options_.work_dir, job.run_hash);
+    checkpoint.every_s = std::to_string(job.checkpoints.every_s);
+    checkpoint.every_steps = std::to_string(job.checkpoints.every_steps);
+  }
   SpawnOptions spawn_options;
   spawn_options.argv = worker::worker_command(options_.worker_binary, job_file, out_dir,
-                                              options_.threads_per_worker);
+                                              options_.threads_per_worker, checkpoint);
   spawn_options.out = ChildStream::piped();  // the protocol's events
   spawn_options.err = ChildStream::to_file(worker::attempt_file(out_dir, worker::kStderrLog));
   spawn_options.die_with_parent = true;
@@ -94,12 +100,19 @@ std::string LocalExecutor::result_path(const Job& job) const {
                               worker::kResultFile);
 }
 
+std::string LocalExecutor::checkpoint_dir(const Job& job) const {
+  if (!worker::is_valid_hash(job.run_hash)) return {};
+  return worker::checkpoint_dir(options_.work_dir, job.run_hash);
+}
+
 void LocalExecutor::handle_line(Proc& p, const std::string& line) {
   const auto event = worker::parse_event_line(line);
   if (!event) return;  // not ours to judge: the result file is
   if (event->kind == worker::Event::Kind::progress) {
     p.progress = {event->phase, event->fraction, event->eta_s};
     p.has_progress = true;
+  } else if (event->kind == worker::Event::Kind::resumed) {
+    p.resumed_from_step = event->step;
   } else if (event->kind == worker::Event::Kind::error) {
     p.error = event->message.empty() ? "invalid job" : event->message;
   }
@@ -182,6 +195,7 @@ FinishedJob LocalExecutor::finished_job(Proc& p, int status) {
   f.timed_out = p.timed_out;
   f.cancelled = p.cancelled;
   f.result_path = worker::attempt_file(p.out_dir, worker::kResultFile);
+  f.resumed_from_step = p.resumed_from_step;
   if (f.error.empty()) f.error = p.error;
   if (f.error.empty() && !(f.end == FinishedJob::End::exited && f.exit_code == kExitOk)) {
     const auto log = read_file_if_readable(worker::attempt_file(p.out_dir, worker::kStderrLog));

@@ -41,6 +41,7 @@ class LocalExecutor : public Executor {
   // A local worker dies with the orchestrator that started it: nothing to take over.
   bool adopt(const Job&, const JobHandle&) override { return false; }
   std::string result_path(const Job& job) const override;
+  std::string checkpoint_dir(const Job& job) const override;
 
  private:
   struct Proc {
@@ -56,6 +57,7 @@ class LocalExecutor : public Executor {
     JobProgress progress;
     bool has_progress = false;
     std::string error;  // from an {"event":"error"} line
+    std::int64_t resumed_from_step = -1;  // from a {"event":"resumed"} line
   };
   void read_output(Proc& p);
   // Waits until a worker writes, the next deadline or `until`, whichever comes first.

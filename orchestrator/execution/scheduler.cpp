@@ -5,9 +5,11 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <climits>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -122,6 +124,37 @@ db::RunResult result_from_json(const json& result, double fallback_wall_s) {
 Scheduler::Scheduler(db::Store& store, Executor& executor, SchedulerOptions options)
     : store_(store), executor_(executor), options_(std::move(options)) {}
 
+Job Scheduler::make_job(const std::string& hash, const std::string& scene_json,
+                        int attempt) const {
+  Job job;
+  job.run_hash = hash;
+  job.scene_json = scene_json;
+  job.attempt = attempt;
+  job.timeout_s = options_.run_timeout_s;
+  job.checkpoints = options_.checkpoints;
+  return job;
+}
+
+// Once a run's result is stored its checkpoints are no longer needed (a run is computed once):
+// they are removed, or all but the newest with keep_last. A folder that cannot be cleared is
+// logged, never fatal: the result is what matters.
+void Scheduler::clear_checkpoints(const Job& job) {
+  const std::string dir = executor_.checkpoint_dir(job);
+  if (dir.empty()) return;
+  std::error_code ec;
+  if (!std::filesystem::exists(dir, ec)) return;
+  if (!job.checkpoints.keep_last) {
+    std::filesystem::remove_all(dir, ec);
+  } else {
+    std::vector<std::filesystem::path> files;
+    for (const auto& e : std::filesystem::directory_iterator(dir, ec)) files.push_back(e.path());
+    std::sort(files.begin(), files.end());  // zero-padded step numbers: the newest sorts last
+    for (std::size_t i = 0; i + 1 < files.size(); ++i) std::filesystem::remove(files[i], ec);
+  }
+  if (ec) store_.add_event("run_checkpoints_kept", dir + ": " + ec.message(), std::nullopt,
+                           job.run_hash);
+}
+
 // A run left running whose worker finished (the result file is written by rename, so it is
 // whole) but whose orchestrator died, or whose result the store refused, before it was
 // recorded: its result is kept rather than the run computed again.
@@ -135,6 +168,7 @@ bool Scheduler::keep_finished_result(std::int64_t campaign_id, const Job& job) {
   store_.record_result(job.run_hash, r);
   store_.add_event("run_result_kept", "finished while no orchestrator was watching: " + path,
                    campaign_id, job.run_hash);
+  clear_checkpoints(job);
   return true;
 }
 
@@ -145,8 +179,7 @@ std::int64_t Scheduler::keep_finished_results(std::int64_t campaign_id) {
     if (link.status != db::RunState::running || !seen.insert(link.run_hash).second) continue;
     const auto record = store_.get_run(link.run_hash);
     if (!record || record->run.status != db::RunState::running) continue;
-    const Job job{link.run_hash, record->run.scene_json, record->run.attempts,
-                  options_.run_timeout_s};
+    const Job job = make_job(link.run_hash, record->run.scene_json, record->run.attempts);
     kept += keep_finished_result(campaign_id, job);
   }
   return kept;
@@ -161,7 +194,7 @@ void Scheduler::recover(std::int64_t campaign_id) {
     if (link.status != db::RunState::running || !seen.insert(link.run_hash).second) continue;
     const auto record = store_.get_run(link.run_hash);
     if (!record || record->run.status != db::RunState::running) continue;
-    Job job{link.run_hash, record->run.scene_json, record->run.attempts, options_.run_timeout_s};
+    Job job = make_job(link.run_hash, record->run.scene_json, record->run.attempts);
     if (record->run.worker_pid && executor_.adopt(job, JobHandle{*record->run.worker_pid})) {
       in_flight_[link.run_hash] = {job, JobHandle{*record->run.worker_pid}};
       ++adopted;
@@ -187,7 +220,7 @@ void Scheduler::recover(std::int64_t campaign_id) {
 bool Scheduler::launch_next(std::int64_t campaign_id) {
   const auto run = store_.claim_next_run(campaign_id, ::getpid());
   if (!run) return false;
-  Job job{run->hash, run->scene_json, run->attempts, options_.run_timeout_s};
+  Job job = make_job(run->hash, run->scene_json, run->attempts);
   JobHandle handle;
   try {
     handle = executor_.submit(job);
@@ -234,6 +267,7 @@ bool Scheduler::record_finished(std::int64_t campaign_id, const FinishedJob& f,
   const db::RunResult r = result_from_json(result, f.wall_s);
   if (r.status != db::RunState::done && r.status != db::RunState::unstable) return false;
   store_.record_result(f.run_hash, r);
+  clear_checkpoints(make_job(f.run_hash, "", f.attempt));
   if (r.status == db::RunState::unstable)
     store_.add_event("run_unstable", r.reason, campaign_id, f.run_hash);
   return true;
@@ -241,6 +275,11 @@ bool Scheduler::record_finished(std::int64_t campaign_id, const FinishedJob& f,
 
 void Scheduler::finish(std::int64_t campaign_id, const FinishedJob& f) {
   in_flight_.erase(f.run_hash);
+  if (f.resumed_from_step >= 0)
+    store_.add_event("run_resumed",
+                     "attempt " + std::to_string(f.attempt) + " resumed from step " +
+                         std::to_string(f.resumed_from_step) + " (a checkpoint)",
+                     campaign_id, f.run_hash);
   const auto record = store_.get_run(f.run_hash);
   if (!record || record->run.status != db::RunState::running) {
     // Cancelled on its own while it ran: the store already says so.

@@ -38,6 +38,9 @@ struct SchedulerOptions {
   double run_timeout_s = 3600;
   double poll_s = 0.2;         // longest wait on the executor per loop turn
   double store_check_s = 0.5;  // how often to look in the store for cancellations
+  // Workers checkpoint into the run's folder, so that a retry, or the next start after a stop,
+  // resumes the run where it was; the folder is cleared once the result is stored.
+  CheckpointPolicy checkpoints;
   // Set asynchronously (a signal) to stop: in-flight runs are stopped and queued again, unless
   // the executor keeps its jobs when stopped (Slurm): then they run on and are adopted later.
   const std::atomic<bool>* stop = nullptr;
@@ -63,7 +66,9 @@ class Scheduler {
     Job job;
     JobHandle handle;
   };
+  Job make_job(const std::string& hash, const std::string& scene_json, int attempt) const;
   void recover(std::int64_t campaign_id);
+  void clear_checkpoints(const Job& job);
   bool keep_finished_result(std::int64_t campaign_id, const Job& job);
   bool launch_next(std::int64_t campaign_id);
   void check_store(std::int64_t campaign_id, bool& cancelling);

@@ -9,9 +9,11 @@
 #include <memory>
 #include <string_view>
 
+#include "engine/cli.hpp"
 #include "engine/dem/checkpoint.hpp"
 #include "engine/generation.hpp"
 #include "engine/scene.hpp"
+#include "engine/scenes/run_checkpoints.hpp"
 #include "engine/util/rng.hpp"
 #include "tests/temp_dir.hpp"
 
@@ -252,4 +254,41 @@ TEST(Checkpoint, StateOfAnotherSceneLayoutIsRefused) {
   other.add_wall(sys->walls()[0]);
   StateReader in(out.bytes(), "state");
   EXPECT_THROW(other.load_state(in), CheckpointError);
+}
+
+// The interval a run gets with --checkpoint and no interval: every 300 s, unless the scene's
+// own estimate says it ends within 10 minutes (then only when it is stopped).
+TEST(CheckpointDefaults, LongRunsEveryFiveMinutesShortRunsOnlyWhenStopped) {
+  const auto interval_for = [](json scene) {
+    const auto parsed = parse_scene(scene);
+    const double estimate = parsed->estimate().is_object()
+                                ? parsed->estimate().value("wall_time_s", -1.0)
+                                : -1.0;
+    CheckpointOptions o;
+    o.dir = "ck";
+    finish_checkpoint_options(o, scene, *parsed);
+    EXPECT_EQ(o.scene_hash.rfind("sha256-", 0), 0u) << o.scene_hash;
+    EXPECT_EQ(o.scene_hash.size(), 7u + 64u);
+    return std::make_pair(o.every_s, estimate);
+  };
+  const auto [smoke_every, smoke_estimate] = interval_for(preset_scene("spreading-smoke"));
+  ASSERT_GT(smoke_estimate, 0);
+  ASSERT_LE(smoke_estimate, kShortRunS);
+  EXPECT_EQ(smoke_every, 0);
+  json paper = preset_scene("spreading-paper");
+  const auto [paper_every, paper_estimate] = interval_for(paper);
+  ASSERT_GT(paper_estimate, kShortRunS);
+  EXPECT_EQ(paper_every, kDefaultCheckpointEveryS);
+  // No estimate (packing): treated as long.
+  EXPECT_EQ(interval_for(preset_scene("packing")).first, kDefaultCheckpointEveryS);
+  // A given interval stands; the same scene text always has the same hash, another scene not.
+  CheckpointOptions given;
+  given.dir = "ck";
+  given.every_steps = 1000;
+  const json smoke = preset_scene("spreading-smoke");
+  finish_checkpoint_options(given, smoke, *parse_scene(smoke));
+  EXPECT_EQ(given.every_s, 0);
+  EXPECT_EQ(given.every_steps, 1000);
+  EXPECT_EQ(given.scene_hash, checkpoint_scene_hash(preset_scene("spreading-smoke")));
+  EXPECT_NE(given.scene_hash, checkpoint_scene_hash(preset_scene("spreading-quick")));
 }

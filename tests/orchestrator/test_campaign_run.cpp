@@ -565,7 +565,7 @@ TEST(LocalExecutorFds, WorkersInheritOnlyTheirStandardStreams) {
   ASSERT_GE(leaky, 3);
   const auto plan = load_campaign(pull_off_campaign("fds", {0.6}));
   LocalExecutor executor({SS_BINARY, dir.path + "/work", 1, 1, 2.0});
-  const JobHandle h = executor.submit({plan.runs[0].hash, plan.runs[0].scene.dump(), 1, 60});
+  const JobHandle h = executor.submit({plan.runs[0].hash, plan.runs[0].scene.dump(), 1, 60, {}});
   const std::string fd_dir = "/proc/" + std::to_string(h.id) + "/fd";
   // Once the worker has exec'd (its command line is spreadsense's), list its descriptors.
   std::set<int> fds;
@@ -588,7 +588,7 @@ TEST(LocalExecutorNice, WorkersRunNicerThanTheOrchestrator) {
     LocalExecutorOptions o{SS_BINARY, dir.path + "/work" + std::to_string(by), 1, 1, 2.0};
     o.nice = by;
     LocalExecutor executor(o);
-    const JobHandle h = executor.submit({plan.runs[0].hash, plan.runs[0].scene.dump(), 1, 60});
+    const JobHandle h = executor.submit({plan.runs[0].hash, plan.runs[0].scene.dump(), 1, 60, {}});
     // /proc/PID/stat: field 19 is the nice value (after the command in parentheses).
     long nice = -100;
     if (wait_until_exec(h)) {
@@ -633,7 +633,7 @@ TEST(LocalExecutorSpawn, WorkerStartsWithDefaultSignalsAndTheCallerKeepsItsMask)
   sigemptyset(&ignore.sa_mask);
   ASSERT_EQ(sigaction(SIGINT, &ignore, &old_int), 0);
 
-  const JobHandle h = executor.submit({plan.runs[0].hash, plan.runs[0].scene.dump(), 1, 60});
+  const JobHandle h = executor.submit({plan.runs[0].hash, plan.runs[0].scene.dump(), 1, 60, {}});
   ASSERT_EQ(pthread_sigmask(SIG_SETMASK, nullptr, &after), 0);
   const bool term_still_blocked = sigismember(&after, SIGTERM) == 1;
   const bool usr1_still_blocked = sigismember(&after, SIGUSR1) == 1;

@@ -10,7 +10,7 @@
 
 #include "engine/scene.hpp"
 #include "orchestrator/campaign/campaign_plan.hpp"
-#include "orchestrator/sha256.hpp"
+#include "engine/util/sha256.hpp"
 
 using namespace ss;
 using namespace ss::campaign;

@@ -136,7 +136,7 @@ struct FakeSlurm {
 };
 
 Job job_for(const std::string& hash, int attempt = 1) {
-  return Job{hash, R"({"kind":"function","name":"ishigami","x1":1,"x2":2,"x3":3})", attempt, 120};
+  return Job{hash, R"({"kind":"function","name":"ishigami","x1":1,"x2":2,"x3":3})", attempt, 120, {}};
 }
 
 std::string hash_of(int i) { return std::string(63, 'a') + std::to_string(i % 10); }

@@ -62,6 +62,7 @@ class SpreadingRun {
   double blade_front() { return sys_.walls()[blade_].hi.x; }
   int64_t steps_done() const { return done_; }
   double particle_steps() const { return particle_steps_; }
+  const RunCheckpoints& checkpoints() const { return checkpoints_; }
   size_t particles_removed() const { return removal_.removed(); }
   const VtkSnapshotSchedule& snapshots() const { return snapshots_; }
   const SweepSamplers& samplers() const { return *samplers_; }

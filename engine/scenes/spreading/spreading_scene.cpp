@@ -129,6 +129,7 @@ Result SpreadingScene::run(const RunOptions& opts) {
   res.timings["particle_steps"] = run.particle_steps();
   res.timings["particle_steps_per_s"] = wall > 0 ? run.particle_steps() / wall : 0.0;
   res.timings["phases_s"] = clock.laps();
+  if (run.checkpoints().enabled()) res.timings["checkpoints"] = run.checkpoints().summary();
   return res;
 }
 

@@ -38,8 +38,27 @@ TEST(WorkerCommand, ArgumentVectorWithoutAShell) {
   EXPECT_EQ(worker_command("/bin/ss", "/w/h/job.json", "/w/h/attempt-1", 4), expected);
 }
 
+TEST(WorkerCommand, CheckpointFolderIsTheRunsAndIntervalsOfZeroAreLeftToTheWorker) {
+  EXPECT_EQ(checkpoint_dir("/w", "ab12"), "/w/ab12/checkpoints");
+  std::vector<std::string> expected = {"/bin/ss", "worker", "--job", "/w/h/job.json", "--out",
+                                       "/w/h/attempt-2", "--threads", "1", "--checkpoint",
+                                       "/w/h/checkpoints"};
+  EXPECT_EQ(worker_command("/bin/ss", "/w/h/job.json", "/w/h/attempt-2", 1,
+                           {"/w/h/checkpoints", "0", "0"}),
+            expected);
+  expected.insert(expected.end(), {"--checkpoint-every-s", "60"});
+  EXPECT_EQ(worker_command("/bin/ss", "/w/h/job.json", "/w/h/attempt-2", 1,
+                           {"/w/h/checkpoints", "60", "0"}),
+            expected);
+  expected.insert(expected.end(), {"--checkpoint-every-steps", "$steps"});
+  EXPECT_EQ(worker_command("/bin/ss", "/w/h/job.json", "/w/h/attempt-2", 1,
+                           {"/w/h/checkpoints", "60", "$steps"}),
+            expected);
+}
+
 TEST(WorkerEvents, LinesAreTheDocumentedJsonObjects) {
   EXPECT_EQ(to_line(Event::start(42)), R"({"event":"start","pid":42})");
+  EXPECT_EQ(to_line(Event::resumed(12000)), R"({"event":"resumed","step":12000})");
   EXPECT_EQ(to_line(Event::done(RunOutcome::Unstable, "overlap")),
             R"({"event":"done","reason":"overlap","status":"unstable"})");
   EXPECT_EQ(to_line(Event::error("contact.po/po", "must be in [0, 1]")),
@@ -63,6 +82,10 @@ TEST(WorkerEvents, ParsingReadsBackWhatWasWritten) {
   const auto d = parse_event_line(to_line(Event::done(RunOutcome::Cancelled, "SIGTERM")));
   ASSERT_TRUE(d);
   EXPECT_EQ(d->status, "cancelled");
+  const auto r = parse_event_line(R"({"event":"resumed","step":63000})");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->kind, Event::Kind::resumed);
+  EXPECT_EQ(r->step, 63000);
 }
 
 TEST(WorkerEvents, OtherLinesAreNotEvents) {

@@ -4,9 +4,9 @@
 #include <string>
 #include <string_view>
 
-namespace ss::campaign {
+namespace ss {
 
 // Lowercase hex digest of the bytes of `data`.
 std::string sha256_hex(std::string_view data);
 
-}  // namespace ss::campaign
+}  // namespace ss

@@ -1,10 +1,10 @@
 // SHA-256 (FIPS 180-4) of a byte string, as lowercase hex (sha256.hpp).
-#include "orchestrator/sha256.hpp"
+#include "engine/util/sha256.hpp"
 
 #include <array>
 #include <cstdint>
 
-namespace ss::campaign {
+namespace ss {
 
 namespace {
 
@@ -78,4 +78,4 @@ std::string sha256_hex(std::string_view data) {
   return out;
 }
 
-}  // namespace ss::campaign
+}  // namespace ss
