@@ -64,6 +64,7 @@ RunCheckpoints::RunCheckpoints(const RunOptions& opts)
 
 std::optional<Checkpoint> RunCheckpoints::newest() const {
   if (!enabled()) return std::nullopt;
+  read_started_ = monotonic_seconds();
   for (const std::string& name : checkpoint_files(o_.dir)) {
     try {
       Checkpoint c = read_checkpoint(o_.dir + "/" + name, header_);
@@ -86,6 +87,7 @@ void RunCheckpoints::resumed_at(int64_t step) {
   last_step_ = step;
   written_ = true;
   resumed_from_ = step;
+  read_s_ = monotonic_seconds() - read_started_;
   if (on_resumed_) on_resumed_(step);
 }
 
@@ -96,11 +98,13 @@ nlohmann::json RunCheckpoints::summary() const {
                       {"every_s", o_.every_s},
                       {"every_steps", o_.every_steps}};
   j["resumed_from_step"] = resumed_from_ >= 0 ? nlohmann::json(resumed_from_) : nlohmann::json();
+  j["read_s"] = resumed_from_ >= 0 ? nlohmann::json(read_s_) : nlohmann::json();
   return j;
 }
 
-void RunCheckpoints::write(int64_t step, const std::string& payload) {
-  const double t0 = monotonic_seconds();
+double RunCheckpoints::now() { return monotonic_seconds(); }
+
+void RunCheckpoints::write(int64_t step, const std::string& payload, double started) {
   CheckpointHeader h = header_;
   h.step = step;
   write_checkpoint(o_.dir + "/" + file_name(step), h, payload);
@@ -121,7 +125,7 @@ void RunCheckpoints::write(int64_t step, const std::string& payload) {
   last_time_ = monotonic_seconds();
   written_ = true;
   ++written_count_;
-  write_s_ += last_time_ - t0;
+  write_s_ += last_time_ - started;
   last_bytes_ = payload.size();
 }
 

@@ -37,9 +37,10 @@ class RunCheckpoints {
     const bool cancelled = cancel_ && cancel_->load();
     if (cancelled || due(step)) {
       if (step != last_step_ || !written_) {
+        const double t0 = now();
         StateWriter out;
         save(out);
-        write(step, out.bytes());
+        write(step, out.bytes(), t0);
       }
     }
     return !cancelled;
@@ -47,13 +48,16 @@ class RunCheckpoints {
   // After a resume from `step`: the next checkpoint is counted from there; tells
   // RunOptions::resumed.
   void resumed_at(int64_t step);
-  // For the result's timings.checkpoints: {"resumed_from_step" (null if none), "written",
-  // "write_s" (wall time spent writing), "last_bytes", "every_s", "every_steps"}.
+  // For the result's timings.checkpoints: {"resumed_from_step" (null if none), "read_s" (from
+  // opening the checkpoint to the state restored), "written", "write_s" (wall time spent
+  // collecting and writing them), "last_bytes", "every_s", "every_steps"}.
   nlohmann::json summary() const;
 
  private:
   bool due(int64_t step) const;
-  void write(int64_t step, const std::string& payload);
+  static double now();
+  // `started`: when collecting the state began (write_s counts both).
+  void write(int64_t step, const std::string& payload, double started);
 
   CheckpointOptions o_;
   CheckpointHeader header_;
@@ -61,6 +65,8 @@ class RunCheckpoints {
   std::function<void(int64_t)> on_resumed_;
   int64_t last_step_ = 0;
   int64_t resumed_from_ = -1;
+  mutable double read_started_ = 0;
+  double read_s_ = 0;
   int64_t written_count_ = 0;
   double write_s_ = 0;
   size_t last_bytes_ = 0;
