@@ -23,6 +23,10 @@ const char* executor_usage() {
          "  --slurm-throttle N       slurm: tasks of one array running at once (%N), 0 = no\n"
          "                           limit (default 0)\n"
          "  --slurm-max-jobs N       slurm: runs queued or running at once (default 100)\n"
+         "  --slurm-signal-s S       slurm: warn a task S seconds before its time limit, so its\n"
+         "                           worker checkpoints and it continues in a new submission\n"
+         "                           (sbatch --signal=B:USR1@S), 0-65535, 0 = no warning\n"
+         "                           (default 120, at most half a limit from run_timeout_s)\n"
          "  --slurm-option --K=V     slurm: extra sbatch option, repeatable (e.g. --account=p)\n"
          "  --slurm-bin DIR          slurm: where sbatch, squeue, scontrol, scancel are\n"
          "                           (default $SS_SLURM_BIN, else PATH)\n";
@@ -30,9 +34,10 @@ const char* executor_usage() {
 
 namespace {
 
-constexpr const char* kExecutorFlags[] = {
-    "--executor",   "--workers",        "--slurm-dir",      "--slurm-partition", "--slurm-time",
-    "--slurm-cpus", "--slurm-throttle", "--slurm-max-jobs", "--slurm-option",    "--slurm-bin"};
+constexpr const char* kExecutorFlags[] = {"--executor",        "--workers",        "--slurm-dir",
+                                          "--slurm-partition", "--slurm-time",     "--slurm-cpus",
+                                          "--slurm-throttle",  "--slurm-max-jobs", "--slurm-option",
+                                          "--slurm-bin",       "--slurm-signal-s"};
 
 // One executor flag and its value into `s`; InputError naming the flag on a bad value.
 void read_executor_flag(const std::string& flag, const std::string& value, ExecutorSettings& s) {
@@ -71,6 +76,8 @@ void read_executor_flag(const std::string& flag, const std::string& value, Execu
     s.slurm.array_throttle = static_cast<int>(integer(0, 100000));
   } else if (flag == "--slurm-max-jobs") {
     s.slurm.max_jobs = static_cast<std::size_t>(integer(1, 100000));
+  } else if (flag == "--slurm-signal-s") {
+    s.slurm.signal_before_s = static_cast<int>(integer(0, 65535));
   } else if (flag == "--slurm-option") {
     s.slurm.extra_sbatch.push_back(value);
   } else if (flag == "--slurm-bin") {

@@ -1,6 +1,7 @@
 // The Slurm executor: the array task's batch script, and the executor itself, which buffers
 // submissions into job arrays, follows them through squeue, scontrol and the tasks' status
-// files, cancels them, and adopts them again after a restart.
+// files, submits interrupted tries again to continue from their checkpoints, cancels them,
+// and adopts them again after a restart.
 #include "orchestrator/execution/slurm_executor.hpp"
 
 #include <signal.h>
@@ -28,15 +29,12 @@ namespace ss::campaign {
 
 namespace {
 
-bool is_digits(const std::string& s) {
-  return !s.empty() && s.size() <= 18 &&
-         std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
-}
-
 std::string minutes_for(double timeout_s) {
   const double m = std::ceil(std::max(1.0, timeout_s) / 60.0);
   return std::to_string(static_cast<long long>(std::min(m, 365.0 * 24 * 60)));
 }
+
+json step_or_null(std::optional<std::int64_t> step) { return step ? json(*step) : json(); }
 
 std::string shell_quoted_words(const std::vector<std::string>& words) {
   std::string line;
@@ -44,23 +42,68 @@ std::string shell_quoted_words(const std::vector<std::string>& words) {
   return line;
 }
 
+// The words of `full` after its first `prefix.size()` ones, which must be `prefix`: how the
+// worker's command line grows with each checkpoint setting, as worker_command builds it.
+std::vector<std::string> words_after(const std::vector<std::string>& prefix,
+                                     const std::vector<std::string>& full) {
+  if (full.size() < prefix.size() || !std::equal(prefix.begin(), prefix.end(), full.begin()))
+    throw std::logic_error("worker_command no longer appends the checkpoint flags");
+  return {full.begin() + static_cast<std::ptrdiff_t>(prefix.size()), full.end()};
+}
+
+// The worker's command line as worker_command builds it, with the task script's variables for
+// values: without checkpoints, then the words that --checkpoint and each interval add (the
+// script appends those whose setting is on).
+struct ScriptWorkerWords {
+  std::string base, checkpoint, every_s, every_steps;
+};
+ScriptWorkerWords script_worker_words() {
+  const std::string job = worker::job_file("$root", "$hash");
+  const std::string ckdir = worker::checkpoint_dir("$root", "$hash");
+  const auto command = [&](std::string every_s, std::string every_steps, bool with_dir) {
+    return worker::worker_command(
+        "$worker", job, "$out", std::string_view("$threads"),
+        with_dir ? worker::WorkerCheckpointArgs{ckdir, std::move(every_s), std::move(every_steps)}
+                 : worker::WorkerCheckpointArgs{});
+  };
+  const auto base = command("0", "0", false), with_dir = command("0", "0", true);
+  return {shell_quoted_words(base), shell_quoted_words(words_after(base, with_dir)),
+          shell_quoted_words(words_after(with_dir, command("$every_s", "0", true))),
+          shell_quoted_words(words_after(with_dir, command("0", "$every_steps", true)))};
+}
+
 }  // namespace
 
-// The script's text is constant (nothing a user typed is in it); its paths, file names and
-// checks are generated once from the worker protocol's constants, so the task finds the job
-// folder exactly where the executors put it. What it is run with arrives as its arguments and
-// is used quoted. (tests/reliability/no_shell.sh allows this one shebang, by its first line.)
+// The script's text is constant (nothing a user typed is in it); its paths, file names, checks
+// and the worker's command line are generated once from the worker protocol's constants, so
+// the task finds the job folder exactly where the executors put it. What it is run with arrives
+// as its arguments and is used quoted. (tests/reliability/no_shell.sh allows this one shebang,
+// by its first line.)
 const std::string& slurm_task_script() {
   const std::string out = worker::attempt_dir("$root", "$hash", "$attempt");
-  const std::string worker_line = shell_quoted_words(worker::worker_command(
-      "$worker", worker::job_file("$root", "$hash"), "$out", std::string_view("$threads")));
   const std::string status = worker::attempt_file("$out", kSlurmStatusFile);
+  const ScriptWorkerWords words = script_worker_words();
   static const std::string script = R"SH(#!/bin/bash
 # A spreadsense array task, written by spreadsense. Constant text: every value arrives as an
 # argument and is used quoted. $1 batch dir (its manifest has one "HASH ATTEMPT" line per task),
-# $2 spreadsense binary, $3 threads, $4 shared dir.
+# $2 spreadsense binary, $3 threads, $4 shared dir, $5 1 if the worker checkpoints into the
+# run's checkpoint folder (0: not), $6 and $7 its interval in seconds and in steps (0: the
+# worker's default; not by steps).
 set -u
+# The time-limit warning (sbatch --signal=B:USR1@T) reaches this shell only, so it is trapped
+# from the start (USR1 would end the script) and passed on as SIGTERM once the worker runs: to
+# the process group this shell leads (slurmstepd makes the batch shell its leader; outside
+# Slurm there is no such group and nothing is sent). The worker checkpoints and exits
+# cancelled; the shells here ignore TERM. A warning before the worker runs is only recorded:
+# the time limit's own SIGTERM then stops the worker.
+warned=false; running=false
+trap 'warned=true; if $running; then kill -TERM -- "-$$" 2>/dev/null; fi' USR1
+if [ $# -ne 7 ]; then
+  echo "spreadsense: the task script takes 7 arguments, got $#" >&2
+  exit 2
+fi
 batch="$1"; worker="$2"; threads="$3"; root="$4"
+checkpoints="$5"; every_s="$6"; every_steps="$7"
 task="${SLURM_ARRAY_TASK_ID:?spreadsense: not run as an array task}"
 line=$(sed -n "$((task + 1))p" "$batch/manifest")
 hash="${line%% *}"; attempt="${line##* }"
@@ -68,31 +111,58 @@ if ! [[ "$hash" =~ ^[0-9a-f]{1,)SH" +
                                     std::to_string(worker::kMaxHashLength) +
                                     R"SH(}$ && "$attempt" =~ ^[0-9]{1,)SH" +
                                     std::to_string(std::to_string(worker::kMaxAttempt).size()) +
-                                    R"SH(}$ && "$threads" =~ ^[0-9]{1,3}$ ]]; then
+                                    R"SH(}$ ]]; then
   echo "spreadsense: bad manifest line $((task + 1)) in $batch/manifest" >&2
+  exit 2
+fi
+if ! [[ "$threads" =~ ^[0-9]{1,3}$ && "$checkpoints" =~ ^[01]$ && "$every_s" =~ ^[0-9]{1,9}$ &&
+        "$every_steps" =~ ^[0-9]{1,13}$ ]]; then
+  echo "spreadsense: bad task arguments: threads '$threads', checkpoints '$checkpoints'," \
+    "every_s '$every_s', every_steps '$every_steps'" >&2
   exit 2
 fi
 out=")SH" + out + R"SH("
 mkdir -p "$out" || exit 1
+command=()SH" + words.base + R"SH()
+if [ "$checkpoints" = 1 ]; then
+  command+=()SH" + words.checkpoint +
+                                    R"SH()
+  [ "$every_s" = 0 ] || command+=()SH" +
+                                    words.every_s + R"SH()
+  [ "$every_steps" = 0 ] || command+=()SH" +
+                                    words.every_steps + R"SH()
+fi
+status=")SH" + status + R"SH("
+rm -f "$status.rc"
 started=$(date +%s.%N)
-)SH" + worker_line +
-                                    R"SH( \
-  >")SH" + worker::attempt_file("$out", worker::kStdoutLog) +
+# scancel and the time limit send SIGTERM to every process of the job, the worker included (it
+# stops at its next step, checkpoints and writes its result); the shells only have to outlive
+# it to write the status file. They ignore TERM (set after each fork: the worker keeps the
+# default action) rather than trapping it: a wait interrupted by a trap lost the exit status of
+# a worker that ended while the trap ran (bash 5.2 then reports 143 or -1, not the worker's 4).
+# So the worker is waited for by a subshell without traps, which writes its exit status to a
+# file; this shell's wait may be cut short by the USR1 trap, and is repeated.
+(
+  "${command[@]}" >")SH" + worker::attempt_file("$out", worker::kStdoutLog) +
                                     R"SH(" 2>")SH" +
                                     worker::attempt_file("$out", worker::kStderrLog) + R"SH(" &
-pid=$!
-# scancel and the time limit send SIGTERM to every process of the job, the worker included (it
-# stops at its next step and writes its result); this script only has to outlive it to write
-# the status file. It ignores the signals (from here: the worker keeps the default action)
-# rather than trapping them: a wait interrupted by a trap lost the worker's exit status when
-# the worker ended while the trap ran (bash 5.2 then reports 143 or -1, not the worker's 4).
+  pid=$!
+  trap '' TERM INT
+  wait "$pid"
+  echo "$?" >"$status.rc"
+) &
+waiter=$!
 trap '' TERM INT
-wait "$pid"; rc=$?
+running=true
+wait "$waiter"; waited=$?
+while kill -0 "$waiter" 2>/dev/null; do wait "$waiter"; waited=$?; done
+rc=$(cat "$status.rc" 2>/dev/null)
+[[ "$rc" =~ ^[0-9]{1,3}$ ]] || rc=$waited
+rm -f "$status.rc"
 ended=$(date +%s.%N)
-printf '{"exit_code":%d,"started_s":%s,"ended_s":%s,"slurm_job_id":%d,"array_job_id":%d,"array_task_id":%d}\n' \
-  "$rc" "$started" "$ended" "${SLURM_JOB_ID:-0}" "${SLURM_ARRAY_JOB_ID:-0}" "$task" \
-  >")SH" + status + R"SH(.tmp" && mv -f ")SH" +
-                                    status + R"SH(.tmp" ")SH" + status + R"SH("
+printf '{"exit_code":%d,"started_s":%s,"ended_s":%s,"slurm_job_id":%d,"array_job_id":%d,"array_task_id":%d,"time_limit_signal":%s}\n' \
+  "$rc" "$started" "$ended" "${SLURM_JOB_ID:-0}" "${SLURM_ARRAY_JOB_ID:-0}" "$task" "$warned" \
+  >"$status.tmp" && mv -f "$status.tmp" "$status"
 exit "$rc"
 )SH";
   return script;
@@ -112,7 +182,8 @@ std::string SlurmExecutor::tool(const std::string& name) const {
 }
 
 std::vector<std::string> SlurmExecutor::sbatch_args(const std::string& batch_dir, std::size_t count,
-                                                    double timeout_s) const {
+                                                    double timeout_s,
+                                                    const CheckpointPolicy& checkpoints) const {
   std::string array = "--array=0-" + std::to_string(count - 1);
   if (options_.array_throttle > 0) array += "%" + std::to_string(options_.array_throttle);
   std::vector<std::string> args = {
@@ -125,11 +196,36 @@ std::vector<std::string> SlurmExecutor::sbatch_args(const std::string& batch_dir
       "--time=" + (options_.time_limit.empty() ? minutes_for(timeout_s) : options_.time_limit),
       "--chdir=" + batch_dir,
       "--output=" + batch_dir + "/task-%a.out"};
+  if (const std::string signal = signal_arg(timeout_s); !signal.empty()) args.push_back(signal);
   if (!options_.partition.empty()) args.push_back("--partition=" + options_.partition);
   for (const auto& o : options_.extra_sbatch) args.push_back(o);
-  args.insert(args.end(), {batch_dir + "/task.sh", batch_dir, options_.worker_binary,
-                           std::to_string(options_.cpus_per_run), options_.shared_dir});
+  args.push_back(batch_dir + "/task.sh");
+  args.push_back(batch_dir);
+  for (auto& a : slurm_task_arguments(options_, checkpoints)) args.push_back(std::move(a));
   return args;
+}
+
+// sbatch(1), --signal=[{R|B}:]<sig_num>[@sig_time]: "By default all job steps will be signaled,
+// but not the batch shell itself"; "Use the "B:" option to signal only the batch shell, none of
+// the other processes will be signaled". The worker is no job step of its own (no srun): it is
+// a child of the batch shell, inside the batch step, so --signal=TERM@T would reach nothing of
+// ours (slurmd leaves the batch step out: KILL_STEPS_ONLY). Hence B:, to the shell, which
+// passes it on to the worker. Not B:TERM: the shell ignores TERM on purpose (scancel and the
+// time limit send it to the worker directly, and a trapped TERM interrupted the shell's wait,
+// see the script); USR1 is trapped for this alone, and status.json records that it came. "The
+// signal may be sent up to 60 seconds earlier than specified" (slurmctld looks every 30 s and
+// sends it when the end is within sig_time + 30 s), so at most half a derived limit.
+std::string SlurmExecutor::signal_arg(double timeout_s) const {
+  if (options_.signal_before_s <= 0) return {};
+  std::int64_t before = options_.signal_before_s;
+  if (options_.time_limit.empty())
+    before = std::min<std::int64_t>(before, std::stoll(minutes_for(timeout_s)) * 60 / 2);
+  return "--signal=B:USR1@" + std::to_string(before);
+}
+
+std::string SlurmExecutor::checkpoint_dir(const Job& job) const {
+  if (!worker::is_valid_hash(job.run_hash)) return {};
+  return worker::checkpoint_dir(options_.shared_dir, job.run_hash);
 }
 
 JobHandle SlurmExecutor::submit(const Job& job) {
@@ -156,18 +252,33 @@ JobHandle SlurmExecutor::submit(const Job& job) {
   return JobHandle{last_ticket_};
 }
 
+// Buffered jobs go out as arrays, one per checkpoint policy (the script's arguments are the
+// array's): jobs of one scheduler share one, so usually a single array.
 void SlurmExecutor::flush_submissions() {
-  std::vector<Task*> batch;
-  for (auto& [id, t] : tasks_)
-    if (t.array_job.empty() && !t.submit_error && !t.cancel_requested) batch.push_back(&t);
-  if (batch.empty()) return;
+  for (;;) {
+    std::vector<Task*> batch;
+    for (auto& [id, t] : tasks_) {
+      if (!t.array_job.empty() || t.submit_error || t.cancel_requested) continue;
+      if (!batch.empty() && slurm_task_arguments(options_, t.job.checkpoints) !=
+                                slurm_task_arguments(options_, batch.front()->job.checkpoints))
+        continue;
+      batch.push_back(&t);
+    }
+    if (batch.empty()) return;
+    submit_array(batch);  // each of them leaves with an array job or a submit error
+  }
+}
+
+void SlurmExecutor::submit_array(const std::vector<Task*>& batch) {
   const std::string batch_dir =
       options_.shared_dir + "/batches/" + std::to_string(batch.front()->handle.id);
   double timeout_s = 0;
   std::string manifest;
-  for (const Task* t : batch) {
+  for (Task* t : batch) {
     manifest += t->job.run_hash + " " + std::to_string(t->job.attempt) + "\n";
     timeout_s = std::max(timeout_s, t->job.timeout_s);
+    // Before the try can write one: what a later checkpoint is measured against.
+    t->checkpoint_at_submit = newest_checkpoint_step(checkpoint_dir(t->job));
   }
   std::string error;
   try {
@@ -181,10 +292,11 @@ void SlurmExecutor::flush_submissions() {
   std::string array_job;
   if (error.empty()) {
     const auto r =
-        run_command(sbatch_args(batch_dir, batch.size(), timeout_s), options_.tool_timeout_s);
+        run_command(sbatch_args(batch_dir, batch.size(), timeout_s, batch.front()->job.checkpoints),
+                    options_.tool_timeout_s);
     // --parsable prints "JOBID" or "JOBID;CLUSTER".
     const std::string id = r.out.substr(0, r.out.find_first_of(";\r\n"));
-    if (r.rc == 0 && is_digits(id)) {
+    if (r.rc == 0 && is_decimal(id)) {
       array_job = id;
     } else {
       error = "sbatch failed" + (r.rc > 0 ? " (exit " + std::to_string(r.rc) + ")" : "") + ": " +
@@ -199,16 +311,31 @@ void SlurmExecutor::flush_submissions() {
     }
     t.array_job = array_job;
     t.index = i;
-    // What a restarted orchestrator adopts the job by.
-    const json record = {{"handle", t.handle.id},
-                         {"array_job_id", array_job},
-                         {"array_task_id", i},
-                         {"batch_dir", batch_dir}};
-    try {
-      write_file_atomic(worker::attempt_file(t.out_dir, kSlurmRecordFile), record.dump() + "\n");
-    } catch (const std::exception&) {
-      // Only adoption after a restart needs it; this orchestrator tracks the job in memory.
-    }
+    t.batch_dir = batch_dir;
+    t.submitted = monotonic_seconds();
+    write_record(t);
+  }
+}
+
+// What a restarted orchestrator adopts the job by, and the attempt's tries so far. Only
+// adoption after a restart needs it (this orchestrator tracks the job in memory): a write that
+// fails is not fatal.
+void SlurmExecutor::write_record(const Task& t) const {
+  json record = {{"handle", t.handle.id},
+                 {"try", t.tries},
+                 {"earlier_tries", t.earlier_tries},
+                 {"earlier_wall_s", t.earlier_wall_s}};
+  record["checkpoint_step_at_submit"] = step_or_null(t.checkpoint_at_submit);
+  if (t.array_job.empty()) {
+    record["resubmitting"] = true;  // decided, not yet accepted by sbatch
+  } else {
+    record["array_job_id"] = t.array_job;
+    record["array_task_id"] = t.index;
+    record["batch_dir"] = t.batch_dir;
+  }
+  try {
+    write_file_atomic(worker::attempt_file(t.out_dir, kSlurmRecordFile), record.dump() + "\n");
+  } catch (const std::exception&) {
   }
 }
 
@@ -232,92 +359,59 @@ FinishedJob SlurmExecutor::finished_job(const Task& t) const {
   return f;
 }
 
-FinishedJob SlurmExecutor::finish(const Task& t, const TaskEnd& e) const {
+FinishedJob SlurmExecutor::finish(const Task& t, const TaskEnd& end) const {
   FinishedJob f = finished_job(t);
-  TaskEnd end = e;
-  end.result_valid = worker::read_result(f.result_path).has_value();
-  const auto status = read_json_object_file(worker::attempt_file(t.out_dir, kSlurmStatusFile));
-  if (status && status->contains("exit_code") && (*status)["exit_code"].is_number_integer())
-    end.status_exit_code = (*status)["exit_code"].get<int>();
   apply_task_end(end, f);
-  if (status && status->value("ended_s", 0.0) > 0)
-    f.wall_s = status->value("ended_s", 0.0) - status->value("started_s", 0.0);
-  else
-    f.wall_s = monotonic_seconds() - t.submitted;
+  f.wall_s = t.earlier_wall_s + end.wall_s.value_or(monotonic_seconds() - t.submitted);
   if (!f.error.empty() && !t.array_job.empty()) f.error += " (Slurm job " + slurm_id(t) + ")";
+  const WorkerLog log = read_worker_log(t.out_dir);
+  f.resumed_from_step = log.resumed_from_step;
   // The worker's own last words, as the local executor reports them.
   if (f.end == FinishedJob::End::exited && f.exit_code != 0) {
-    std::istringstream out(
-        read_file_if_readable(worker::attempt_file(t.out_dir, worker::kStdoutLog)).value_or(""));
-    for (std::string line; std::getline(out, line);) {
-      const auto event = worker::parse_event_line(line);
-      if (event && event->kind == worker::Event::Kind::error) f.error = event->message;
-    }
+    if (!log.error.empty()) f.error = log.error;
     if (f.error.empty()) {
-      const auto log = read_file_if_readable(worker::attempt_file(t.out_dir, worker::kStderrLog));
-      f.error = text_tail(log.value_or(""), 600);
+      const auto text = read_file_if_readable(worker::attempt_file(t.out_dir, worker::kStderrLog));
+      f.error = text_tail(text.value_or(""), 600);
     }
   }
   return f;
 }
 
-// 1. squeue: every task still queued or running, one line each (--array).
-std::optional<std::map<std::string, SlurmState>> SlurmExecutor::queued_tasks(
-    const std::set<std::string>& arrays) const {
-  std::string list;
-  for (const auto& a : arrays) list += (list.empty() ? "" : ",") + a;
-  const auto q =
-      run_command({tool("squeue"), "--noheader", "--array", "--jobs=" + list, "--format=%F|%K|%T"},
-                  options_.tool_timeout_s);
-  if (q.rc != 0 && !says_invalid_job(q)) return std::nullopt;  // Slurm unreachable
-  std::map<std::string, SlurmState> queued;
-  std::istringstream lines(q.rc == 0 ? q.out : "");
-  for (std::string line; std::getline(lines, line);) {
-    const auto a = line.find('|'), b = line.rfind('|');
-    if (a == std::string::npos || a == b) continue;
-    queued[line.substr(0, a) + "_" + line.substr(a + 1, b - a - 1)] =
-        parse_slurm_state(line.substr(b + 1));
-  }
-  return queued;
+bool SlurmExecutor::continues(const Task& t, const TaskEnd& end) const {
+  return t.job.checkpoints.enabled &&
+         continues_from_checkpoint(end, newest_checkpoint_step(checkpoint_dir(t.job)),
+                                   t.checkpoint_at_submit);
 }
 
-// 2. scontrol: a task that left the queue is remembered for MinJobAge (300 s default).
-SlurmExecutor::ScontrolAnswer SlurmExecutor::ask_scontrol(const Task& t) const {
-  const auto s = run_command({tool("scontrol"), "--oneliner", "show", "job", slurm_id(t)},
-                             options_.tool_timeout_s);
-  std::optional<std::map<std::string, std::string>> fields;
-  if (s.rc == 0) {
-    std::istringstream records(s.out);
-    for (std::string rec; std::getline(records, rec);) {
-      auto f = scontrol_fields(rec);
-      // A pending array's record covers several tasks; a split one names its task id.
-      if (f.count("ArrayTaskId") && f["ArrayTaskId"] != std::to_string(t.index) &&
-          f["ArrayTaskId"].find_first_of("-,") == std::string::npos)
-        continue;
-      fields = std::move(f);
-      break;
-    }
-  }
-  ScontrolAnswer answer;
-  if (fields && fields->count("JobState")) {
-    answer.end.state = parse_slurm_state((*fields)["JobState"]);
-    if (!is_final(answer.end.state)) {
-      answer.says = ScontrolAnswer::Says::not_over;
-      return answer;
-    }
-    answer.says = ScontrolAnswer::Says::ended;
-    const std::string code = (*fields)["ExitCode"];
-    const auto colon = code.find(':');
-    if (colon != std::string::npos && is_digits(code.substr(0, colon)) &&
-        is_digits(code.substr(colon + 1))) {
-      answer.end.slurm_exit_code = std::stoi(code.substr(0, colon));
-      answer.end.slurm_signal = std::stoi(code.substr(colon + 1));
-    }
-    return answer;
-  }
-  answer.says = s.rc != 0 && !says_invalid_job(s) ? ScontrolAnswer::Says::unreachable
-                                                  : ScontrolAnswer::Says::forgot;
-  return answer;
+// The try is recorded in slurm.json, its logs kept as try-N.*.log, its status and (cancelled)
+// result removed, and the task waits for the next sbatch: same handle, attempt and folder.
+void SlurmExecutor::resubmit(Task& t, const TaskEnd& end) {
+  json entry = {{"try", t.tries},
+                {"slurm_job", slurm_id(t)},
+                {"state", slurm_state_name(end.state)},
+                {"time_limit_signal", end.warned},
+                {"wall_s", end.wall_s.value_or(monotonic_seconds() - t.submitted)}};
+  const std::optional<int> code = end.status_exit_code ? end.status_exit_code : end.slurm_exit_code;
+  entry["exit_code"] = code ? json(*code) : json();
+  entry["checkpoint_step_at_submit"] = step_or_null(t.checkpoint_at_submit);
+  entry["checkpoint_step_at_end"] = step_or_null(newest_checkpoint_step(checkpoint_dir(t.job)));
+  const std::int64_t resumed = read_worker_log(t.out_dir).resumed_from_step;
+  entry["resumed_from_step"] = resumed >= 0 ? json(resumed) : json();
+  t.earlier_tries.push_back(entry);
+  t.earlier_wall_s += entry["wall_s"].get<double>();
+  const std::string prefix = "try-" + std::to_string(t.tries) + ".";
+  for (const std::string_view log : {worker::kStdoutLog, worker::kStderrLog})
+    std::rename(worker::attempt_file(t.out_dir, log).c_str(),
+                worker::attempt_file(t.out_dir, prefix + std::string(log)).c_str());
+  for (const std::string_view f : {worker::kResultFile, kSlurmStatusFile})
+    std::remove(worker::attempt_file(t.out_dir, f).c_str());
+  t.array_job.clear();
+  t.index = 0;
+  t.batch_dir.clear();
+  t.missing_since = -1;
+  t.cancel_sent = false;
+  t.tries += 1;
+  write_record(t);
 }
 
 // 3. The status file, once Slurm no longer knows the task; nullopt while none is there.
@@ -338,7 +432,7 @@ void SlurmExecutor::refresh(std::vector<FinishedJob>& finished) {
   for (const auto& [id, t] : tasks_)
     if (!t.array_job.empty()) arrays.insert(t.array_job);
   if (arrays.empty()) return;
-  const auto queued = queued_tasks(arrays);
+  const auto queued = squeue_tasks(tool("squeue"), arrays, options_.tool_timeout_s);
   if (!queued) return;  // Slurm unreachable: conclude nothing
 
   const double now = monotonic_seconds();
@@ -357,7 +451,8 @@ void SlurmExecutor::refresh(std::vector<FinishedJob>& finished) {
       end = TaskEnd{};
       end->state = in_queue->second;
     } else {
-      const ScontrolAnswer answer = ask_scontrol(t);
+      const ScontrolAnswer answer =
+          scontrol_task(tool("scontrol"), slurm_id(t), t.index, options_.tool_timeout_s);
       if (answer.says == ScontrolAnswer::Says::ended) {
         end = answer.end;
       } else if (answer.says == ScontrolAnswer::Says::not_over) {
@@ -367,18 +462,25 @@ void SlurmExecutor::refresh(std::vector<FinishedJob>& finished) {
         lost = !end && now - t.missing_since >= options_.lost_after_s;
       }  // unreachable: wait
     }
+    bool over = lost;
     if (lost) {
       FinishedJob f = finished_job(t);
       f.end = FinishedJob::End::lost;
       f.cancelled = t.cancel_requested;
       f.error = "Slurm no longer knows job " + slurm_id(t) + " and it left no status file";
-      f.wall_s = now - t.submitted;
+      f.wall_s = t.earlier_wall_s + now - t.submitted;
       finished.push_back(std::move(f));
     } else if (end) {
       end->cancel_requested = t.cancel_requested;
-      finished.push_back(finish(t, *end));
+      const TaskEnd e = with_task_files(t.out_dir, *end);
+      if (continues(t, e)) {
+        resubmit(t, e);  // the next flush sends it out again
+      } else {
+        finished.push_back(finish(t, e));
+        over = true;
+      }
     }
-    if (lost || end) {
+    if (over) {
       it = tasks_.erase(it);
     } else {
       ++it;
@@ -410,6 +512,7 @@ std::vector<FinishedJob> SlurmExecutor::poll(double wait_s) {
     if (monotonic_seconds() - last_refresh_ >= options_.poll_interval_s) {
       last_refresh_ = monotonic_seconds();
       refresh(finished);
+      flush_submissions();  // tries that continue from their checkpoint
     }
     if (!finished.empty() || tasks_.empty()) break;
     const double left = until - monotonic_seconds();
@@ -450,31 +553,44 @@ std::optional<JobProgress> SlurmExecutor::progress(const JobHandle& handle) cons
 
 bool SlurmExecutor::adopt(const Job& job, const JobHandle& handle) {
   if (!worker::is_valid_hash(job.run_hash) || !worker::is_valid_attempt(job.attempt)) return false;
-  const std::string out_dir = worker::attempt_dir(options_.shared_dir, job.run_hash, job.attempt);
-  const auto record = read_json_object_file(worker::attempt_file(out_dir, kSlurmRecordFile));
-  // No record: the previous orchestrator died before sbatch accepted the job.
-  if (!record || !(*record)["handle"].is_number_integer() ||
-      (*record)["handle"].get<std::int64_t>() != handle.id ||
-      !(*record)["array_job_id"].is_string() || !(*record)["array_task_id"].is_number_unsigned())
-    return false;
-  const std::string array_job = (*record)["array_job_id"].get<std::string>();
-  if (!is_digits(array_job)) return false;
   Task t;
   t.job = job;
   t.handle = handle;
-  t.out_dir = out_dir;
-  t.array_job = array_job;
-  t.index = (*record)["array_task_id"].get<std::size_t>();
+  t.out_dir = worker::attempt_dir(options_.shared_dir, job.run_hash, job.attempt);
   t.submitted = monotonic_seconds();
-  // Still known to Slurm, or finished with a status file: ours to report. Otherwise it is gone
-  // (finished long ago without a trace, or never ran) and the run must be queued again.
-  if (!read_json_object_file(worker::attempt_file(out_dir, kSlurmStatusFile))) {
+  auto record = read_json_object_file(worker::attempt_file(t.out_dir, kSlurmRecordFile));
+  // No record: the previous orchestrator died before sbatch accepted the job.
+  if (!record || !adopt_record(t, *record)) return false;
+  last_ticket_ = std::max(last_ticket_, handle.id);
+  tasks_[handle.id] = std::move(t);
+  return true;
+}
+
+// Fills `t` from its slurm.json; false when the record is not this submission's, or its job is
+// gone from Slurm without a status file (finished long ago without a trace, or never ran).
+bool SlurmExecutor::adopt_record(Task& t, json& record) {
+  if (!record["handle"].is_number_integer() || record["handle"].get<std::int64_t>() != t.handle.id)
+    return false;
+  if (record["try"].is_number_integer()) t.tries = std::max(1, record["try"].get<int>());
+  if (record["earlier_tries"].is_array()) t.earlier_tries = record["earlier_tries"];
+  if (record["earlier_wall_s"].is_number())
+    t.earlier_wall_s = record["earlier_wall_s"].get<double>();
+  if (record["checkpoint_step_at_submit"].is_number_integer())
+    t.checkpoint_at_submit = record["checkpoint_step_at_submit"].get<std::int64_t>();
+  // A try that was to continue from its checkpoint: the next flush submits it.
+  if (record["resubmitting"].is_boolean() && record["resubmitting"].get<bool>()) return true;
+  if (!record["array_job_id"].is_string() || !record["array_task_id"].is_number_unsigned())
+    return false;
+  t.array_job = record["array_job_id"].get<std::string>();
+  if (!is_decimal(t.array_job)) return false;
+  t.index = record["array_task_id"].get<std::size_t>();
+  if (record["batch_dir"].is_string()) t.batch_dir = record["batch_dir"].get<std::string>();
+  // Still known to Slurm, or finished with a status file: ours to report.
+  if (!read_json_object_file(worker::attempt_file(t.out_dir, kSlurmStatusFile))) {
     const auto s = run_command({tool("scontrol"), "--oneliner", "show", "job", slurm_id(t)},
                                options_.tool_timeout_s);
     if (says_invalid_job(s)) return false;
   }
-  last_ticket_ = std::max(last_ticket_, handle.id);
-  tasks_[handle.id] = std::move(t);
   return true;
 }
 

@@ -13,8 +13,17 @@
 // Jobs outlive the orchestrator. A handle is a ticket that the job's attempt directory records
 // next to its Slurm job id (slurm.json), so a restarted orchestrator adopts a queued or running
 // job instead of submitting it again.
+//
+// Long runs outlive their time limit. sbatch --signal warns each task signal_before_s before its
+// limit; the task script passes SIGTERM on to the worker, which checkpoints into the run's
+// checkpoint folder and exits cancelled. A task stopped that way, by its time limit, by
+// preemption or by a node failure is submitted again as the same attempt (same folder, one
+// Slurm job per try, slurm.json lists the earlier tries) while each try leaves a later
+// checkpoint than the one it started from; the scheduler sees one job, which reports the step
+// its last try resumed from.
 #include <cstdint>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <set>
 #include <string>
@@ -40,7 +49,16 @@ struct SlurmExecutorOptions {
   double poll_interval_s = 2;             // the least time between two looks at squeue
   double lost_after_s = 60;    // a task Slurm no longer knows, with no status file, is lost then
   double tool_timeout_s = 60;  // an sbatch/squeue/scontrol/scancel that hangs is killed then
+  // The time-limit warning (sbatch --signal=B:USR1@S): this long before its limit a task's
+  // worker is told to checkpoint and stop, so that it continues in a new submission. At most
+  // half the limit derived from run_timeout_s; 0: no warning (the limit's own SIGTERM then
+  // stops the worker, with Slurm's KillWait to write its checkpoint).
+  int signal_before_s = 120;
 };
+
+// A Slurm time limit (--slurm-time syntax) in seconds, rounded up to whole minutes as Slurm
+// keeps it; 0 is "no limit". nullopt: not a time limit.
+std::optional<std::int64_t> slurm_time_limit_seconds(const std::string& time_limit);
 
 // bin_dir/name, or the first `name` on PATH.
 std::string slurm_tool_path(const std::string& bin_dir, const std::string& name);
@@ -50,12 +68,14 @@ void validate(const SlurmExecutorOptions& options);
 
 // The batch script every array task runs: constant text. Arguments: $1 the batch directory
 // (holding `manifest`, one "HASH ATTEMPT" line per task), $2 the worker binary, $3 threads,
-// $4 the shared directory.
+// $4 the shared directory, $5 "1" if the worker checkpoints into the run's checkpoint folder
+// ("0": not), $6 and $7 its interval in seconds and in steps ("0": the worker's default; not by
+// steps). It passes the time-limit warning (SIGUSR1) on to the worker as SIGTERM and records in
+// status.json whether it came.
 const std::string& slurm_task_script();
-// Slurm's own files in an attempt folder: the task's exit status (written by the task script)
-// and what a restarted orchestrator adopts the job by.
-inline constexpr std::string_view kSlurmStatusFile = "status.json";
-inline constexpr std::string_view kSlurmRecordFile = "slurm.json";
+// The script's arguments after the batch directory, for jobs checkpointing by `checkpoints`.
+std::vector<std::string> slurm_task_arguments(const SlurmExecutorOptions& options,
+                                              const CheckpointPolicy& checkpoints);
 
 class SlurmExecutor : public Executor {
  public:
@@ -72,10 +92,13 @@ class SlurmExecutor : public Executor {
   std::optional<JobProgress> progress(const JobHandle& handle) const override;
   bool adopt(const Job& job, const JobHandle& handle) override;
   bool keeps_jobs_when_stopped() const override { return true; }
+  std::string checkpoint_dir(const Job& job) const override;
 
   // The sbatch argument vector for an array of `count` tasks (tests read it).
   std::vector<std::string> sbatch_args(const std::string& batch_dir, std::size_t count,
-                                       double timeout_s) const;
+                                       double timeout_s, const CheckpointPolicy& checkpoints) const;
+  // The --signal=... argument for tasks of that run timeout (empty: none).
+  std::string signal_arg(double timeout_s) const;
 
  private:
   struct Task {
@@ -84,27 +107,30 @@ class SlurmExecutor : public Executor {
     std::string out_dir;
     std::string array_job;  // empty until sbatch accepted it
     std::size_t index = 0;  // its array task id
+    std::string batch_dir;
     double submitted = 0;
     bool cancel_requested = false, cancel_sent = false;
     double missing_since = -1;                // when Slurm first no longer knew it
     std::optional<std::string> submit_error;  // sbatch refused its array
+    int tries = 1;                            // submissions of this attempt (this one included)
+    std::optional<std::int64_t> checkpoint_at_submit;  // the newest step when this try went out
+    nlohmann::json earlier_tries = nlohmann::json::array();  // as slurm.json lists them
+    double earlier_wall_s = 0;                               // their run time
   };
   std::string tool(const std::string& name) const;
   std::string slurm_id(const Task& t) const { return t.array_job + "_" + std::to_string(t.index); }
   void flush_submissions();
+  void submit_array(const std::vector<Task*>& batch);
   void flush_cancels();
-  // What Slurm said about a task that is not in squeue's list.
-  struct ScontrolAnswer {
-    enum class Says { ended, not_over, unreachable, forgot } says = Says::forgot;
-    TaskEnd end;  // for ended
-  };
   void refresh(std::vector<FinishedJob>& finished);
-  std::optional<std::map<std::string, SlurmState>> queued_tasks(
-      const std::set<std::string>& arrays) const;  // by "ARRAY_TASK"; nullopt: unreachable
-  ScontrolAnswer ask_scontrol(const Task& t) const;
   std::optional<TaskEnd> end_from_status_file(Task& t, double now) const;
   FinishedJob finished_job(const Task& t) const;  // handle, hash, attempt and result path
   FinishedJob finish(const Task& t, const TaskEnd& end) const;
+  // An interrupted try that left a later checkpoint goes out again as the same attempt.
+  bool continues(const Task& t, const TaskEnd& end) const;
+  void resubmit(Task& t, const TaskEnd& end);
+  void write_record(const Task& t) const;  // slurm.json
+  bool adopt_record(Task& t, nlohmann::json& record);
 
   SlurmExecutorOptions options_;
   std::string bin_dir_;

@@ -2,7 +2,9 @@
 // submitted, and where the Slurm commands are.
 #include <unistd.h>
 
+#include <cstdint>
 #include <cstdlib>
+#include <optional>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -28,14 +30,46 @@ void check_path(const std::string& flag, const std::string& path) {
 const std::set<std::string>& reserved_sbatch_keys() {
   // Set by the executor itself, or would turn the submission into something it does not track.
   static const std::set<std::string> keys = {
-      "array",           "parsable",   "wrap",      "output", "error",  "input",
-      "job-name",        "chdir",      "partition", "time",   "ntasks", "cpus-per-task",
-      "ntasks-per-node", "dependency", "test-only", "wait",   "hold",   "export-file",
-      "batch",           "help",       "usage",     "version"};
+      "array",           "parsable",   "wrap",      "output",  "error",  "input",
+      "job-name",        "chdir",      "partition", "time",    "ntasks", "cpus-per-task",
+      "ntasks-per-node", "dependency", "test-only", "wait",    "hold",   "export-file",
+      "batch",           "help",       "usage",     "version", "signal"};
   return keys;
 }
 
+// The warning must come before the time limit: a limit of S seconds or less would signal the
+// task as it starts (sbatch takes sig_time in [0, 65535]).
+void check_signal(const SlurmExecutorOptions& o) {
+  if (o.signal_before_s < 0 || o.signal_before_s > 65535)
+    throw InputError("--slurm-signal-s",
+                     "must be an integer in [0, 65535] (seconds before the time limit; 0: no "
+                     "signal), got " +
+                         std::to_string(o.signal_before_s));
+  const auto limit = slurm_time_limit_seconds(o.time_limit);
+  if (o.signal_before_s > 0 && limit && *limit > 0 && o.signal_before_s >= *limit)
+    throw InputError("--slurm-signal-s", "must be less than the time limit (--slurm-time " +
+                                             o.time_limit + " is " + std::to_string(*limit) +
+                                             " s), got " + std::to_string(o.signal_before_s));
+}
+
 }  // namespace
+
+std::optional<std::int64_t> slurm_time_limit_seconds(const std::string& t) {
+  static const std::regex form(R"((?:(\d{1,3})-)?(\d{1,6})(?::(\d{1,2}))?(?::(\d{1,2}))?)");
+  std::smatch m;
+  if (t.empty() || !std::regex_match(t, m, form)) return std::nullopt;
+  const auto part = [&](int i) -> std::int64_t { return m[i].matched ? std::stoll(m[i]) : 0; };
+  const std::int64_t days = part(1), first = part(2), second = part(3), third = part(4);
+  std::int64_t seconds = 0;
+  if (m[1].matched) {  // D-H, D-H:M, D-H:M:S
+    seconds = ((days * 24 + first) * 60 + second) * 60 + third;
+  } else if (m[4].matched) {  // H:M:S
+    seconds = (first * 60 + second) * 60 + third;
+  } else {  // M, M:S
+    seconds = first * 60 + second;
+  }
+  return (seconds + 59) / 60 * 60;  // Slurm keeps limits in whole minutes, rounded up
+}
 
 void validate(const SlurmExecutorOptions& o) {
   check_path("--slurm-dir", o.shared_dir);
@@ -56,6 +90,7 @@ void validate(const SlurmExecutorOptions& o) {
                      "must be a Slurm time limit: MINUTES, MINUTES:SECONDS, HOURS:MINUTES:SECONDS, "
                      "DAYS-HOURS, DAYS-HOURS:MINUTES or DAYS-HOURS:MINUTES:SECONDS, got \"" +
                          o.time_limit + "\"");
+  check_signal(o);
   if (o.cpus_per_run < 1 || o.cpus_per_run > 256)
     throw InputError("--slurm-cpus",
                      "must be an integer in [1, 256], got " + std::to_string(o.cpus_per_run));
@@ -91,6 +126,16 @@ void validate(const SlurmExecutorOptions& o) {
   }
   if (!(o.poll_interval_s >= 0) || !(o.lost_after_s >= 0) || !(o.tool_timeout_s > 0))
     throw InputError("slurm timing", "intervals must be non-negative");
+}
+
+std::vector<std::string> slurm_task_arguments(const SlurmExecutorOptions& options,
+                                              const CheckpointPolicy& checkpoints) {
+  return {options.worker_binary,
+          std::to_string(options.cpus_per_run),
+          options.shared_dir,
+          checkpoints.enabled ? "1" : "0",
+          std::to_string(std::max<std::int64_t>(0, checkpoints.every_s)),
+          std::to_string(std::max<std::int64_t>(0, checkpoints.every_steps))};
 }
 
 std::string slurm_tool_path(const std::string& bin_dir, const std::string& name) {

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -14,6 +15,7 @@
 #include <sstream>
 
 #include "engine/input_error.hpp"
+#include "engine/util/subprocess.hpp"
 #include "orchestrator/campaign/campaign_plan.hpp"
 #include "orchestrator/execution/executor_factory.hpp"
 #include "orchestrator/execution/local_executor.hpp"
@@ -48,13 +50,13 @@ n=$(cat "$d/next_id" 2>/dev/null || echo 100)
 echo $((n + 1)) > "$d/next_id"
 printf '%s\n' "$@" > "$d/sbatch.$n.args"
 args=("$@"); k=${#args[@]}
-script="${args[$((k-5))]}"; batch="${args[$((k-4))]}"; worker="${args[$((k-3))]}"
-threads="${args[$((k-2))]}"; root="${args[$((k-1))]}"
+for ((j = 0; j < k; j++)); do [[ "${args[$j]}" == */task.sh ]] && break; done
+script="${args[$j]}"; batch="${args[$((j+1))]}"; script_args=("${args[@]:$((j+1))}")
 tasks=$(wc -l < "$batch/manifest")
 for ((i = 0; i < tasks; i++)); do
   if [ "$(cat "$d/mode" 2>/dev/null)" = run ]; then
     SLURM_ARRAY_TASK_ID=$i SLURM_ARRAY_JOB_ID=$n SLURM_JOB_ID=$((n * 1000 + i)) \
-      bash "$script" "$batch" "$worker" "$threads" "$root" >/dev/null 2>&1
+      bash "$script" "${script_args[@]}" >/dev/null 2>&1
     rc=$?
     state=COMPLETED; [ $rc -ne 0 ] && state=FAILED
     echo "JobId=$((n * 1000 + i)) ArrayJobId=$n ArrayTaskId=$i JobState=$state Reason=None ExitCode=$rc:0" > "$d/scontrol.${n}_$i"
@@ -136,7 +138,8 @@ struct FakeSlurm {
 };
 
 Job job_for(const std::string& hash, int attempt = 1) {
-  return Job{hash, R"({"kind":"function","name":"ishigami","x1":1,"x2":2,"x3":3})", attempt, 120, {}};
+  return Job{
+      hash, R"({"kind":"function","name":"ishigami","x1":1,"x2":2,"x3":3})", attempt, 120, {}};
 }
 
 std::string hash_of(int i) { return std::string(63, 'a') + std::to_string(i % 10); }
@@ -335,12 +338,14 @@ TEST(SlurmExecutor, SubmitsBufferedJobsAsOneArrayWithTheSettings) {
   EXPECT_TRUE(has("--time=2"));  // run timeout 120 s: 2 minutes
   EXPECT_TRUE(has("--account=proj_1"));
   EXPECT_TRUE(has("--constraint=a&b"));
-  // The script's arguments: batch dir, worker, threads (= CPUs per run), shared dir.
-  ASSERT_GE(args.size(), 5u);
-  EXPECT_EQ(args[args.size() - 3], SS_BINARY);
-  EXPECT_EQ(args[args.size() - 2], "4");
-  EXPECT_EQ(args.back(), fake.shared);
-  const std::string batch = args[args.size() - 4];
+  // The script's arguments: batch dir, worker, threads (= CPUs per run), shared dir, and the
+  // jobs' checkpoint policy (the default: on, the worker's intervals).
+  ASSERT_GE(args.size(), 8u);
+  const std::vector<std::string> script_args(args.end() - 8, args.end());
+  EXPECT_EQ(script_args[0], script_args[1] + "/task.sh");
+  EXPECT_EQ(std::vector<std::string>(script_args.begin() + 2, script_args.end()),
+            (std::vector<std::string>{SS_BINARY, "4", fake.shared, "1", "0", "0"}));
+  const std::string batch = script_args[1];
   // One manifest line per task, in array order, with each job's attempt.
   EXPECT_EQ(read_file(batch + "/manifest"),
             hash_of(0) + " 1\n" + hash_of(1) + " 2\n" + hash_of(2) + " 3\n");
@@ -694,11 +699,11 @@ TEST(SlurmExecutor, StopAndRestartAdoptsQueuedJobs) {
   EXPECT_EQ(store.campaign_progress(id).running, static_cast<std::int64_t>(plan.runs.size()));
   // The cluster runs them while no orchestrator watches.
   const auto args = fake.sbatch_args(100);
-  const std::string batch = args[args.size() - 4];
+  const std::string batch = args[args.size() - 7];
   for (std::size_t i = 0; i < plan.runs.size(); ++i) {
     const std::string cmd = "SLURM_ARRAY_TASK_ID=" + std::to_string(i) + " bash " + batch +
                             "/task.sh " + batch + " " + SS_BINARY + " 1 " + fake.shared +
-                            " >/dev/null 2>&1";
+                            " 1 0 0 >/dev/null 2>&1";
     const int rc = std::system(cmd.c_str());  // test-owned paths only
     fake.set_scontrol("100_" + std::to_string(i), rc == 0 ? "COMPLETED" : "FAILED", "0:0");
   }
@@ -712,6 +717,453 @@ TEST(SlurmExecutor, StopAndRestartAdoptsQueuedJobs) {
     EXPECT_EQ(rec->run.status, db::RunState::done);
     EXPECT_EQ(rec->run.attempts, 1);
   }
+}
+
+// --- checkpoints, the time-limit warning and resubmission (issue 19)
+
+std::string checkpoint_file(const FakeSlurm& fake, const std::string& hash, long long step) {
+  char name[64];
+  std::snprintf(name, sizeof name, "checkpoint-step-%015lld.ssckpt", step);
+  const std::string dir = fake.shared + "/" + hash + "/checkpoints";
+  std::filesystem::create_directories(dir);
+  write_file(dir + "/" + name, "checkpoint bytes");
+  return dir + "/" + name;
+}
+
+std::string signal_arg_of(const std::vector<std::string>& args) {
+  for (const auto& a : args)
+    if (a.rfind("--signal=", 0) == 0) return a;
+  return "";
+}
+
+// sbatch(1): --signal=[{R|B}:]<sig_num>[@sig_time]; B: for the batch shell, which runs the
+// worker itself. sig_time: the flag's seconds, at most half a limit derived from the timeout.
+TEST(SlurmCheckpoints, SbatchGetsTheTimeLimitWarning) {
+  FakeSlurm fake;
+  auto o = fake.options();
+  const CheckpointPolicy on;
+  {
+    SlurmExecutor ex(o);  // default 120 s; run timeout 3600 s: a 60-minute limit
+    EXPECT_EQ(signal_arg_of(ex.sbatch_args("/b", 1, 3600, on)), "--signal=B:USR1@120");
+    // A 120 s timeout is a 2-minute limit: the warning comes at its half, 60 s before.
+    EXPECT_EQ(signal_arg_of(ex.sbatch_args("/b", 1, 120, on)), "--signal=B:USR1@60");
+    EXPECT_EQ(ex.signal_arg(30), "--signal=B:USR1@30");  // 1 minute at least
+  }
+  o.time_limit = "1:00:00";  // given: taken as it is (validation keeps it below the limit)
+  o.signal_before_s = 900;
+  EXPECT_EQ(SlurmExecutor(o).signal_arg(60), "--signal=B:USR1@900");
+  o.signal_before_s = 0;
+  EXPECT_EQ(signal_arg_of(SlurmExecutor(o).sbatch_args("/b", 1, 60, on)), "");
+  // Through a submission: the argument reaches sbatch before the script.
+  auto d = fake.options();
+  d.signal_before_s = 45;
+  SlurmExecutor ex(d);
+  ex.submit(job_for(hash_of(1)));
+  ex.poll(0);
+  const auto args = fake.sbatch_args(100);
+  const auto signal = std::find(args.begin(), args.end(), "--signal=B:USR1@45");
+  ASSERT_NE(signal, args.end());
+  EXPECT_LT(static_cast<std::size_t>(signal - args.begin()), args.size() - 8);  // the script
+}
+
+TEST(SlurmCheckpoints, ScriptArgumentsCarryTheCheckpointPolicy) {
+  FakeSlurm fake;
+  const auto o = fake.options();
+  CheckpointPolicy p;
+  EXPECT_EQ(slurm_task_arguments(o, p),
+            (std::vector<std::string>{SS_BINARY, "1", fake.shared, "1", "0", "0"}));
+  p.every_s = 30;
+  p.every_steps = 5000;
+  EXPECT_EQ(slurm_task_arguments(o, p),
+            (std::vector<std::string>{SS_BINARY, "1", fake.shared, "1", "30", "5000"}));
+  p.enabled = false;
+  EXPECT_EQ(slurm_task_arguments(o, p)[3], "0");
+  // Jobs of different policies go out as different arrays (the arguments are the array's).
+  SlurmExecutor ex(o);
+  Job a = job_for(hash_of(1)), b = job_for(hash_of(2)), c = job_for(hash_of(3));
+  b.checkpoints.every_s = 30;
+  ex.submit(a);
+  ex.submit(b);
+  ex.submit(c);
+  ex.poll(0);
+  ASSERT_EQ(fake.sbatch_calls(), 2);
+  const auto first = fake.sbatch_args(100), second = fake.sbatch_args(101);
+  EXPECT_EQ(first[first.size() - 2], "0");
+  EXPECT_EQ(second[second.size() - 2], "30");
+  EXPECT_EQ(read_file(first[first.size() - 7] + "/manifest"),
+            hash_of(1) + " 1\n" + hash_of(3) + " 1\n");
+  EXPECT_EQ(read_file(second[second.size() - 7] + "/manifest"), hash_of(2) + " 1\n");
+}
+
+// A stand-in worker for the task script: records its arguments and exits 0 with a result, or
+// (waiting) runs until SIGTERM, then writes a cancelled result and exits 4, as the real one does.
+std::string fake_worker(const FakeSlurm& fake, bool waiting) {
+  const std::string path = fake.root + (waiting ? "/waiting-worker" : "/quick-worker");
+  write_file(path, std::string(R"SH(#!/bin/bash
+out=""; prev=""
+for a in "$@"; do [ "$prev" = --out ] && out="$a"; prev="$a"; done
+printf '%s\n' "$@" > "$out/argv"
+trap 'echo "{\"status\":\"cancelled\"}" > "$out/result.json"; echo "$(date +%s.%N)" > "$out/got_term"; exit 4' TERM
+echo '{"event":"start","pid":1}'
+)SH") + (waiting ? "touch \"$out/ready\"\nwhile :; do sleep 0.02; done\n" : "") +
+                       "echo '{\"status\":\"ok\",\"metrics\":{\"y\":1}}' > \"$out/result.json\"\n");
+  std::filesystem::permissions(path, std::filesystem::perms::owner_all);
+  return path;
+}
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);) out.push_back(l);
+  return out;
+}
+
+// The script builds the worker's command line from the worker protocol: --checkpoint with the
+// run's checkpoint folder, and only the intervals that are set.
+TEST(SlurmCheckpoints, TaskScriptPassesTheCheckpointFolderAndIntervals) {
+  FakeSlurm fake;
+  fake.set_mode("run");
+  auto o = fake.options();
+  o.worker_binary = fake_worker(fake, false);
+  SlurmExecutor ex(o);
+  Job a = job_for(hash_of(1)), b = job_for(hash_of(2)), c = job_for(hash_of(3));
+  b.checkpoints.every_s = 30;
+  b.checkpoints.every_steps = 7000;
+  c.checkpoints.enabled = false;
+  for (const Job& j : {a, b, c}) ex.submit(j);
+  std::vector<FinishedJob> finished;
+  for (int i = 0; i < 100 && finished.size() < 3; ++i)
+    for (auto& f : ex.poll(0.02)) finished.push_back(f);
+  ASSERT_EQ(finished.size(), 3u);
+  const auto argv = [&](const Job& j) {
+    return lines_of(read_file(fake.shared + "/" + j.run_hash + "/attempt-1/argv"));
+  };
+  const auto out = [&](const Job& j) { return fake.shared + "/" + j.run_hash + "/attempt-1"; };
+  const auto plain = [&](const Job& j) {
+    return std::vector<std::string>{"worker", "--job", fake.shared + "/" + j.run_hash + "/job.json",
+                                    "--out",  out(j),  "--threads",
+                                    "1"};
+  };
+  auto expected = plain(a);
+  expected.insert(expected.end(),
+                  {"--checkpoint", fake.shared + "/" + a.run_hash + "/checkpoints"});
+  EXPECT_EQ(argv(a), expected);
+  expected = plain(b);
+  expected.insert(expected.end(),
+                  {"--checkpoint", fake.shared + "/" + b.run_hash + "/checkpoints",
+                   "--checkpoint-every-s", "30", "--checkpoint-every-steps", "7000"});
+  EXPECT_EQ(argv(b), expected);
+  EXPECT_EQ(argv(c), plain(c));
+  for (const Job& j : {a, b, c}) {
+    const auto status = json::parse(read_file(out(j) + "/status.json"));
+    EXPECT_EQ(status["exit_code"], 0);
+    EXPECT_EQ(status["time_limit_signal"], false);
+  }
+  EXPECT_EQ(ex.checkpoint_dir(a), fake.shared + "/" + a.run_hash + "/checkpoints");
+}
+
+// The task script as Slurm runs it with --signal=B:USR1: the leader of its own process group
+// (setsid here), the warning sent to the shell alone. The worker gets SIGTERM, exits cancelled,
+// and status.json has its exit code and says the warning came.
+TEST(SlurmCheckpoints, TaskScriptPassesTheWarningOnAsSigterm) {
+  FakeSlurm fake;
+  const std::string worker = fake_worker(fake, true);
+  const std::string batch = fake.shared + "/batches/1";
+  std::filesystem::create_directories(batch);
+  write_file(batch + "/manifest", hash_of(4) + " 1\n");
+  write_file(batch + "/task.sh", slurm_task_script());
+  const std::string out = fake.shared + "/" + hash_of(4) + "/attempt-1";
+  SpawnOptions so;
+  so.argv = {"/usr/bin/env",
+             "SLURM_ARRAY_TASK_ID=0",
+             "/usr/bin/setsid",
+             "/bin/bash",
+             batch + "/task.sh",
+             batch,
+             worker,
+             "1",
+             fake.shared,
+             "1",
+             "0",
+             "0"};
+  so.err = ChildStream::to_file(fake.root + "/task.err");
+  const Child child = spawn(so);
+  for (int i = 0; i < 3000 && !std::filesystem::exists(out + "/ready"); ++i) ::usleep(10000);
+  ASSERT_TRUE(std::filesystem::exists(out + "/ready")) << read_file(fake.root + "/task.err");
+  ::kill(child.pid, SIGUSR1);
+  const int status = reap(child.pid);
+  ASSERT_TRUE(WIFEXITED(status)) << status;
+  EXPECT_EQ(WEXITSTATUS(status), 4) << read_file(fake.root + "/task.err");
+  EXPECT_TRUE(std::filesystem::exists(out + "/got_term"));
+  const auto s = json::parse(read_file(out + "/status.json"));
+  EXPECT_EQ(s["exit_code"], 4);
+  EXPECT_EQ(s["time_limit_signal"], true);
+  EXPECT_FALSE(std::filesystem::exists(out + "/status.json.rc"));
+}
+
+TEST(SlurmCheckpoints, TaskScriptRefusesBadArguments) {
+  FakeSlurm fake;
+  const std::string batch = fake.shared + "/batches/2";
+  std::filesystem::create_directories(batch);
+  write_file(batch + "/manifest", hash_of(5) + " 1\n");
+  write_file(batch + "/task.sh", slurm_task_script());
+  const auto run = [&](std::vector<std::string> args) {
+    std::vector<std::string> argv = {"/usr/bin/env", "SLURM_ARRAY_TASK_ID=0", "/bin/bash",
+                                     batch + "/task.sh"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    return run_command(argv, 30);
+  };
+  const std::string w = fake_worker(fake, false);
+  auto r = run({batch, w, "1", fake.shared, "2", "0", "0"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("checkpoints '2'"), std::string::npos) << r.err;
+  r = run({batch, w, "1", fake.shared, "1", "30s", "0"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("every_s '30s'"), std::string::npos) << r.err;
+  r = run({batch, w, "1", fake.shared, "1", "0", "$(id)"});
+  EXPECT_EQ(r.rc, 2);
+  r = run({batch, w, "1", fake.shared});  // an old script's arguments
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("takes 7 arguments, got 4"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(fake.shared + "/" + hash_of(5)));  // nothing ran
+}
+
+// What counts as an interruption to continue from (the Slurm states' meanings, sbatch --signal
+// and the worker's exit codes), and what progress is.
+TEST(SlurmCheckpoints, ResubmitDecision) {
+  const auto end = [](SlurmState state, std::optional<int> status_code) {
+    TaskEnd e;
+    e.state = state;
+    e.status_exit_code = status_code;
+    return e;
+  };
+  for (SlurmState s : {SlurmState::timeout, SlurmState::preempted, SlurmState::node_fail})
+    EXPECT_TRUE(was_interrupted(end(s, std::nullopt))) << slurm_state_name(s);
+  // The worker answered the warning: exit 4, the task FAILED (non-zero exit) or, forgotten by
+  // Slurm, known from its status file; Slurm's exit code when there is no status file.
+  EXPECT_TRUE(was_interrupted(end(SlurmState::failed, 4)));
+  EXPECT_TRUE(was_interrupted(end(SlurmState::unknown, 4)));
+  TaskEnd by_slurm_code = end(SlurmState::failed, std::nullopt);
+  by_slurm_code.slurm_exit_code = 4;
+  EXPECT_TRUE(was_interrupted(by_slurm_code));
+  for (int code : {0, 1, 2, 3, 143})
+    EXPECT_FALSE(was_interrupted(end(SlurmState::failed, code))) << code;
+  for (SlurmState s : {SlurmState::cancelled, SlurmState::out_of_memory, SlurmState::boot_fail,
+                       SlurmState::deadline, SlurmState::completed})
+    EXPECT_FALSE(was_interrupted(end(s, std::nullopt))) << slurm_state_name(s);
+  EXPECT_FALSE(was_interrupted(end(SlurmState::cancelled, 4)));  // a user's scancel
+  TaskEnd asked = end(SlurmState::failed, 4);
+  asked.cancel_requested = true;  // spreadsense stopped it
+  EXPECT_FALSE(was_interrupted(asked));
+  TaskEnd finished = end(SlurmState::timeout, std::nullopt);
+  finished.result_finished = true;  // the worker was done when the limit came
+  EXPECT_FALSE(was_interrupted(finished));
+
+  const TaskEnd timeout = end(SlurmState::timeout, std::nullopt);
+  EXPECT_TRUE(continues_from_checkpoint(timeout, 100, std::nullopt));
+  EXPECT_TRUE(continues_from_checkpoint(timeout, 101, 100));
+  EXPECT_FALSE(continues_from_checkpoint(timeout, 100, 100));  // no progress in this try
+  EXPECT_FALSE(continues_from_checkpoint(timeout, std::nullopt, std::nullopt));
+  EXPECT_FALSE(continues_from_checkpoint(end(SlurmState::failed, 1), 200, 100));
+}
+
+TEST(SlurmCheckpoints, NewestCheckpointStepIsTheLargestInTheFolder) {
+  FakeSlurm fake;
+  const std::string dir = fake.shared + "/x/checkpoints";
+  EXPECT_EQ(newest_checkpoint_step(dir), std::nullopt);  // no folder
+  std::filesystem::create_directories(dir);
+  EXPECT_EQ(newest_checkpoint_step(dir), std::nullopt);
+  checkpoint_file(fake, "x", 1200);
+  checkpoint_file(fake, "x", 340);
+  write_file(dir + "/checkpoint-step-000000000009999.ssckpt.tmp.4242", "unfinished write");
+  std::filesystem::create_directories(dir + "/99999");
+  EXPECT_EQ(newest_checkpoint_step(dir), 1200);
+  checkpoint_file(fake, "x", 0);
+  EXPECT_EQ(newest_checkpoint_step(dir), 1200);
+}
+
+TEST(SlurmCheckpoints, TimeLimitsInSeconds) {
+  EXPECT_EQ(slurm_time_limit_seconds("90"), 5400);
+  EXPECT_EQ(slurm_time_limit_seconds("90:30"), 5460);  // rounded up to whole minutes
+  EXPECT_EQ(slurm_time_limit_seconds("1:30:00"), 5400);
+  EXPECT_EQ(slurm_time_limit_seconds("2-12"), (2 * 24 + 12) * 3600);
+  EXPECT_EQ(slurm_time_limit_seconds("2-12:30"), (2 * 24 + 12) * 3600 + 1800);
+  EXPECT_EQ(slurm_time_limit_seconds("1-0:0:1"), 86400 + 60);
+  EXPECT_EQ(slurm_time_limit_seconds("0"), 0);  // Slurm: no limit
+  EXPECT_EQ(slurm_time_limit_seconds("1h"), std::nullopt);
+  EXPECT_EQ(slurm_time_limit_seconds(""), std::nullopt);
+}
+
+TEST(SlurmCheckpoints, SignalFlagIsValidated) {
+  FakeSlurm fake;
+  const auto s = parse_flags({"--executor", "slurm", "--slurm-bin", fake.bin, "--slurm-signal-s",
+                              "300", "--slurm-time", "1:00:00"},
+                             fake.root + "/c.db");
+  EXPECT_EQ(s.slurm.signal_before_s, 300);
+  EXPECT_EQ(parse_flags({"--executor", "slurm", "--slurm-bin", fake.bin}, fake.root + "/c.db")
+                .slurm.signal_before_s,
+            120);
+  expect_flag_refused({"--executor", "slurm", "--slurm-bin", fake.bin, "--slurm-signal-s", "-1"},
+                      "--slurm-signal-s", "[0, 65535]");
+  expect_flag_refused({"--executor", "slurm", "--slurm-bin", fake.bin, "--slurm-signal-s", "70000"},
+                      "--slurm-signal-s", "[0, 65535]");
+  expect_flag_refused({"--executor", "slurm", "--slurm-bin", fake.bin, "--slurm-signal-s", "60",
+                       "--slurm-time", "1"},
+                      "--slurm-signal-s", "less than the time limit");
+  expect_flag_refused({"--slurm-signal-s", "60"}, "--slurm-signal-s", "needs --executor slurm");
+  expect_flag_refused(
+      {"--executor", "slurm", "--slurm-bin", fake.bin, "--slurm-option", "--signal=B:USR1@9"},
+      "--slurm-option", "set by spreadsense");
+  auto o = fake.options();
+  o.signal_before_s = 65536;
+  expect_refused(o, "--slurm-signal-s", "[0, 65535]");
+}
+
+// One job through the fake cluster: try 1 is warned, checkpoints at step 500 and exits
+// cancelled; it goes out again as the same attempt and handle; try 2 resumes and finishes.
+TEST(SlurmCheckpoints, InterruptedTryContinuesAsTheSameAttempt) {
+  FakeSlurm fake;
+  SlurmExecutor ex(fake.options());
+  const Job job = job_for(hash_of(6), 2);
+  const JobHandle h = ex.submit(job);
+  ex.poll(0);
+  ASSERT_EQ(fake.sbatch_calls(), 1);
+  const std::string out = fake.shared + "/" + job.run_hash + "/attempt-2";
+  // Try 1: warned, checkpointed, exited cancelled (the script exits 4: Slurm says FAILED).
+  checkpoint_file(fake, job.run_hash, 500);
+  write_file(out + "/stdout.log", R"({"event":"start","pid":7})"
+                                  "\n");
+  write_file(out + "/stderr.log", "try 1 stderr\n");
+  write_file(out + "/result.json", R"({"status":"cancelled"})");
+  write_file(out + "/status.json",
+             R"({"exit_code":4,"started_s":100,"ended_s":130,"time_limit_signal":true})");
+  fake.set_squeue("");
+  fake.set_scontrol("100_0", "FAILED", "4:0");
+  EXPECT_TRUE(ex.poll(0.05).empty());  // not over: submitted again
+  ASSERT_EQ(fake.sbatch_calls(), 2);
+  EXPECT_EQ(ex.running(), 1u);
+  const auto args = fake.sbatch_args(101);
+  EXPECT_EQ(read_file(args[args.size() - 7] + "/manifest"), job.run_hash + " 2\n");
+  EXPECT_FALSE(std::filesystem::exists(out + "/result.json"));  // try 1's is not try 2's
+  EXPECT_FALSE(std::filesystem::exists(out + "/status.json"));
+  EXPECT_EQ(read_file(out + "/try-1.stderr.log"), "try 1 stderr\n");
+  auto record = json::parse(read_file(out + "/slurm.json"));
+  EXPECT_EQ(record["handle"], h.id);
+  EXPECT_EQ(record["array_job_id"], "101");
+  EXPECT_EQ(record["try"], 2);
+  EXPECT_EQ(record["checkpoint_step_at_submit"], 500);
+  ASSERT_EQ(record["earlier_tries"].size(), 1u);
+  const json& try1 = record["earlier_tries"][0];
+  EXPECT_EQ(try1["slurm_job"], "100_0");
+  EXPECT_EQ(try1["state"], "FAILED");
+  EXPECT_EQ(try1["exit_code"], 4);
+  EXPECT_EQ(try1["time_limit_signal"], true);
+  EXPECT_EQ(try1["checkpoint_step_at_submit"], nullptr);
+  EXPECT_EQ(try1["checkpoint_step_at_end"], 500);
+  // Try 2 resumes from step 500 and finishes.
+  write_file(out + "/stdout.log", R"({"event":"resumed","step":500})"
+                                  "\n");
+  write_file(out + "/result.json", R"({"status":"ok","metrics":{"y":2}})");
+  write_file(out + "/status.json", R"({"exit_code":0,"started_s":200,"ended_s":212.5})");
+  fake.set_squeue("");
+  fake.set_scontrol("101_0", "COMPLETED", "0:0");
+  const auto f = poll_some(ex);
+  ASSERT_EQ(f.size(), 1u);
+  EXPECT_EQ(f[0].handle, h);
+  EXPECT_EQ(f[0].attempt, 2);
+  EXPECT_EQ(f[0].end, FinishedJob::End::exited);
+  EXPECT_EQ(f[0].exit_code, 0);
+  EXPECT_EQ(f[0].resumed_from_step, 500);
+  EXPECT_DOUBLE_EQ(f[0].wall_s, 30 + 12.5);  // both tries
+  EXPECT_EQ(fake.sbatch_calls(), 2);
+}
+
+// No checkpoint later than at its submission: the try ends as it would without checkpoints.
+TEST(SlurmCheckpoints, InterruptedTryWithoutProgressEnds) {
+  FakeSlurm fake;
+  SlurmExecutor ex(fake.options());
+  const Job job = job_for(hash_of(7));
+  checkpoint_file(fake, job.run_hash, 800);  // from an earlier attempt
+  ex.submit(job);
+  ex.poll(0);
+  const std::string out = fake.shared + "/" + job.run_hash + "/attempt-1";
+  fake.set_squeue("");
+  fake.set_scontrol("100_0", "TIMEOUT", "0:15");  // killed before it wrote another
+  const auto f = poll_some(ex);
+  ASSERT_EQ(f.size(), 1u);
+  EXPECT_TRUE(f[0].timed_out);
+  EXPECT_EQ(fake.sbatch_calls(), 1);
+  // With progress but checkpoints off for the campaign (nothing of this run's to continue).
+  Job off = job_for(hash_of(8));
+  off.checkpoints.enabled = false;
+  ex.submit(off);
+  ex.poll(0);
+  checkpoint_file(fake, off.run_hash, 900);
+  fake.set_squeue("");
+  fake.set_scontrol("101_0", "TIMEOUT", "0:15");
+  const auto g = poll_some(ex);
+  ASSERT_EQ(g.size(), 1u);
+  EXPECT_TRUE(g[0].timed_out);
+  // A user's scancel is not an interruption to continue from.
+  const Job user = job_for(hash_of(9));
+  ex.submit(user);
+  ex.poll(0);
+  checkpoint_file(fake, user.run_hash, 100);
+  fake.set_squeue("");
+  fake.set_scontrol("102_0", "CANCELLED", "0:15");
+  const auto u = poll_some(ex);
+  ASSERT_EQ(u.size(), 1u);
+  EXPECT_EQ(u[0].end, FinishedJob::End::lost);
+  EXPECT_EQ(fake.sbatch_calls(), 3);
+}
+
+// A restarted orchestrator adopts a job between two tries (the decision taken, sbatch not yet
+// asked) and during its second try, with its tries so far.
+TEST(SlurmCheckpoints, AdoptionKeepsTheTries) {
+  FakeSlurm fake;
+  const Job job = job_for(hash_of(1));
+  const std::string out = fake.shared + "/" + job.run_hash + "/attempt-1";
+  JobHandle h;
+  {
+    auto o = fake.options();
+    SlurmExecutor first(o);
+    h = first.submit(job);
+    first.poll(0);
+    checkpoint_file(fake, job.run_hash, 300);
+    write_file(out + "/status.json", R"({"exit_code":4,"started_s":1,"ended_s":31})");
+    fake.set_squeue("");
+    fake.set_scontrol("100_0", "FAILED", "4:0");
+    write_file(fake.bin + "/sbatch.fail", "");  // the resubmission does not get through
+    EXPECT_TRUE(first.poll(0.05).empty());
+  }  // the orchestrator dies with the resubmission decided
+  std::filesystem::remove(fake.bin + "/sbatch.fail");
+  EXPECT_EQ(json::parse(read_file(out + "/slurm.json"))["resubmitting"], true);
+  {
+    SlurmExecutor second(fake.options());
+    ASSERT_TRUE(second.adopt(job, h));
+    EXPECT_TRUE(second.poll(0.02).empty());  // submits try 2
+  }
+  ASSERT_EQ(fake.sbatch_calls(), 2);  // the refused call is not one
+  auto record = json::parse(read_file(out + "/slurm.json"));
+  EXPECT_EQ(record["try"], 2);
+  EXPECT_EQ(record["array_job_id"], "101");
+  EXPECT_EQ(record["checkpoint_step_at_submit"], 300);
+  ASSERT_EQ(record["earlier_tries"].size(), 1u);
+  // Adopted again while try 2 runs; it ends without a later checkpoint: reported, not resubmitted.
+  fake.set_squeue("101|0|RUNNING\n");
+  fake.set_scontrol("101_0", "RUNNING", "0:0");
+  SlurmExecutor third(fake.options());
+  ASSERT_TRUE(third.adopt(job, h));
+  EXPECT_TRUE(third.poll(0.02).empty());
+  write_file(out + "/status.json", R"({"exit_code":4,"started_s":40,"ended_s":50})");
+  fake.set_squeue("");
+  fake.set_scontrol("101_0", "FAILED", "4:0");
+  const auto f = poll_some(third);
+  ASSERT_EQ(f.size(), 1u);
+  EXPECT_EQ(f[0].end, FinishedJob::End::exited);
+  EXPECT_EQ(f[0].exit_code, 4);
+  EXPECT_DOUBLE_EQ(f[0].wall_s, 30 + 10);
+  EXPECT_EQ(fake.sbatch_calls(), 2);
 }
 
 }  // namespace
