@@ -8,7 +8,10 @@
 #      done exactly once (one attempt each, no second submission of an adopted job);
 #   4. `serve --executor slurm`: a campaign submitted over the API, the service stopped with
 #      SIGTERM while tasks are queued (they stay), started again: done, each run once, the same
-#      metrics as the local pool's.
+#      metrics as the local pool's;
+#   5. a packing run longer than its 1-minute time limit: warned by sbatch --signal, it
+#      checkpoints, exits and is submitted again as the same attempt until it is done, with the
+#      result and final_state.data of an uninterrupted `spreadsense worker` run of its job file.
 # SS_SLURM_FULL=1 adds the spreading smoke campaign to check 1 (a few minutes more).
 # Nothing here waits a fixed time for something to happen: each step waits for the event it
 # needs (a line in a file, a state in squeue, a count in the store), within a deadline. On a
@@ -36,6 +39,7 @@ work="$SLURM_TEST_DIR/work"
 mkdir -p "$work"
 orchestrator_pid=""
 serve_pid=""
+reference_pid=""
 # After a failure: the cluster's logs, then the jobs' own output (the newest task folders and
 # Slurm's task-N.out), and the stderr of the orchestrators and of the service.
 report_failure() {
@@ -44,12 +48,12 @@ report_failure() {
   local f
   {
     for f in $(ls -td "$work"/*/*/attempt-* 2>/dev/null | head -n 4); do
-      for g in status.json stderr.log stdout.log; do
+      for g in slurm.json status.json stderr.log stdout.log; do
         [ -s "$f/$g" ] && { echo "---- ${f#"$work"/}/$g (last 10 lines)"; tail -n 10 "$f/$g"; }
       done
     done
     for f in $(ls -t "$work"/*/batches/*/task-*.out 2>/dev/null | head -n 4) \
-      "$work"/*.err "$work"/serve-*.out "$work/r1.json"; do
+      "$work"/*.err "$work"/serve-*.out "$work/r1.json" "$work/long-ref.log"; do
       [ -s "$f" ] && { echo "---- ${f#"$work"/} (last 20 lines)"; tail -n 20 "$f"; }
     done
   } >&2 || true
@@ -60,6 +64,7 @@ cleanup() {
   set +e
   [ -n "$serve_pid" ] && kill -9 "$serve_pid" 2>/dev/null || true
   [ -n "$orchestrator_pid" ] && kill -9 "$orchestrator_pid" 2>/dev/null || true
+  [ -n "$reference_pid" ] && kill -9 "$reference_pid" 2>/dev/null || true
   if [ "$rc" != 0 ] && [ -d "$work" ]; then report_failure; fi
   slurm_cluster_stop
   if [ "${SS_SLURM_KEEP:-0}" = 1 ]; then
@@ -283,6 +288,77 @@ wait "$serve_pid" || true
 serve_pid=""
 check_exactly_once "$work/serve.db" "$work/serve-shared"
 compare_stores "$work/serve.db" "$work/local.db"
+[ "$(jobs_in_queue)" = 0 ] || fail "jobs left in squeue"
+echo "  ($(since "$t") s) done"
+
+echo "== 5. past the time limit: warned, checkpointed, submitted again as the same attempt"
+t=$(date +%s.%N)
+# One packing run of about 50 CPU-seconds under a 1-minute limit (run_timeout_s 60). slurmctld
+# sends --signal's warning at its first 30-second check at which the end is within sig_time +
+# 30 s (job_mgr.c, send_job_warn_signal): with 28 s, 2 to 32 s after a try starts, so every try
+# but the last is warned while its worker runs. Each try checkpoints on the warning and exits
+# cancelled (exit 4, Slurm FAILED); the executor submits the next as the same attempt.
+cat > "$work/long.json" <<'JSON'
+{"name": "slurm-test-time-limit",
+ "base": {"preset": "packing", "overrides": {"settle_time_s": 0.02}},
+ "factors": [{"param": "ke_threshold_J", "levels": [0]}],
+ "design": {"type": "full_factorial"},
+ "metrics": ["packing_fraction"],
+ "limits": {"max_runs": 1, "run_timeout_s": 60, "max_attempts": 2}}
+JSON
+"$bin" campaign run "$work/long.json" --db "$work/long.db" --executor slurm \
+  --slurm-dir "$work/long-shared" --slurm-signal-s 28 --json > "$work/long.out" \
+  2> "$work/long.err" &
+orchestrator_pid=$!
+# The uninterrupted reference, alongside (the machine's second core): the same job file, the
+# same thread count, no checkpoints.
+job=""
+for _ in $(seq 1 300); do
+  job=$(ls "$work"/long-shared/*/job.json 2>/dev/null | head -n 1 || true)
+  [ -n "$job" ] && break
+  sleep 0.1
+done
+[ -n "$job" ] || fail "the campaign wrote no job file within 30 s"
+OMP_WAIT_POLICY=passive "$bin" worker --job "$job" --out "$work/long-ref" --threads 1 \
+  > "$work/long-ref.log" 2>&1 &
+reference_pid=$!
+wait "$orchestrator_pid" || fail "the time-limit campaign: $(cat "$work/long.out")"
+orchestrator_pid=""
+wait "$reference_pid" || fail "the reference run failed"
+reference_pid=""
+grep -q '"status":"done"' "$work/long.out" || fail "not done: $(cat "$work/long.out")"
+python3 - "$work/long.db" "$(dirname "$job")" "$work/long-ref" <<'PY' || fail "time-limit case"
+import json, os, sqlite3, sys
+db, run_dir, ref = sys.argv[1:]
+runs = sqlite3.connect(db).execute("SELECT status, attempts FROM runs").fetchall()
+assert runs == [("done", 1)], ("one run, done in its first attempt", runs)
+events = [m for (m,) in sqlite3.connect(db).execute(
+    "SELECT message FROM events WHERE kind='run_resumed'")]
+assert events, "no run_resumed event"
+attempt = os.path.join(run_dir, "attempt-1")
+record = json.load(open(os.path.join(attempt, "slurm.json")))
+tries = record["earlier_tries"]
+assert tries and record["try"] == len(tries) + 1, record
+for n, t in enumerate(tries, 1):
+    assert t["try"] == n and t["time_limit_signal"] and t["exit_code"] == 4, t
+    assert t["checkpoint_step_at_end"] > (t["checkpoint_step_at_submit"] or -1), t
+    assert os.path.exists(os.path.join(attempt, f"try-{n}.stdout.log")), n
+last = tries[-1]["checkpoint_step_at_end"]
+assert f"resumed from step {last}" in events[-1], (events, last)
+assert not os.path.exists(os.path.join(run_dir, "checkpoints")), "checkpoints not removed"
+mine, theirs = (json.load(open(os.path.join(d, "result.json"))) for d in (attempt, ref))
+timings = mine.pop("timings"), theirs.pop("timings")
+assert mine == theirs, "results differ (timings aside)"
+same = open(os.path.join(attempt, "final_state.data"), "rb").read() == \
+    open(os.path.join(ref, "final_state.data"), "rb").read()
+assert same, "final_state.data differs"
+print(f"  {len(tries) + 1} tries of attempt 1: "
+      + ", ".join(f"{t['slurm_job']} warned after {t['wall_s']:.0f} s, checkpoint at step "
+                  f"{t['checkpoint_step_at_end']}" for t in tries)
+      + f"; the last resumed from step {last}")
+print(f"  result and final_state.data identical to the uninterrupted run "
+      f"({timings[1]['steps']} steps, {timings[1]['cpu_time_s']:.0f} s CPU)")
+PY
 [ "$(jobs_in_queue)" = 0 ] || fail "jobs left in squeue"
 echo "  ($(since "$t") s) done"
 
