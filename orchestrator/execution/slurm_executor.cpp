@@ -137,22 +137,21 @@ rm -f "$status.rc"
 started=$(date +%s.%N)
 # scancel and the time limit send SIGTERM to every process of the job, the worker included (it
 # stops at its next step, checkpoints and writes its result); the shells only have to outlive
-# it to write the status file. They ignore TERM (set after each fork: the worker keeps the
-# default action) rather than trapping it: a wait interrupted by a trap lost the exit status of
-# a worker that ended while the trap ran (bash 5.2 then reports 143 or -1, not the worker's 4).
-# So the worker is waited for by a subshell without traps, which writes its exit status to a
-# file; this shell's wait may be cut short by the USR1 trap, and is repeated.
+# it to write the status file. They ignore TERM (the worker gets the default action back)
+# rather than trapping it: a wait interrupted by a trap lost the exit status of a worker that
+# ended while the trap ran (bash 5.2 then reports 143 or -1, not the worker's 4). So the worker
+# is waited for by a subshell without traps, which writes its exit status to a file; this
+# shell's wait may be cut short by the USR1 trap, and is repeated.
+trap '' TERM INT
 (
-  "${command[@]}" >")SH" + worker::attempt_file("$out", worker::kStdoutLog) +
+  ( trap - TERM INT; exec "${command[@]}" ) >")SH" +
+                                    worker::attempt_file("$out", worker::kStdoutLog) +
                                     R"SH(" 2>")SH" +
                                     worker::attempt_file("$out", worker::kStderrLog) + R"SH(" &
-  pid=$!
-  trap '' TERM INT
-  wait "$pid"
+  wait "$!"
   echo "$?" >"$status.rc"
 ) &
 waiter=$!
-trap '' TERM INT
 running=true
 wait "$waiter"; waited=$?
 while kill -0 "$waiter" 2>/dev/null; do wait "$waiter"; waited=$?; done

@@ -862,43 +862,50 @@ TEST(SlurmCheckpoints, TaskScriptPassesTheCheckpointFolderAndIntervals) {
   EXPECT_EQ(ex.checkpoint_dir(a), fake.shared + "/" + a.run_hash + "/checkpoints");
 }
 
-// The task script as Slurm runs it with --signal=B:USR1: the leader of its own process group
-// (setsid here), the warning sent to the shell alone. The worker gets SIGTERM, exits cancelled,
-// and status.json has its exit code and says the warning came.
+// The task script as Slurm runs it: the leader of its own process group (setsid here). The
+// time-limit warning (--signal=B:USR1) goes to the shell alone; scancel and the limit itself
+// send SIGTERM to every process. Either way the worker gets SIGTERM and exits cancelled, the
+// shells outlive it, and status.json has its exit code and says whether the warning came.
 TEST(SlurmCheckpoints, TaskScriptPassesTheWarningOnAsSigterm) {
-  FakeSlurm fake;
-  const std::string worker = fake_worker(fake, true);
-  const std::string batch = fake.shared + "/batches/1";
-  std::filesystem::create_directories(batch);
-  write_file(batch + "/manifest", hash_of(4) + " 1\n");
-  write_file(batch + "/task.sh", slurm_task_script());
-  const std::string out = fake.shared + "/" + hash_of(4) + "/attempt-1";
-  SpawnOptions so;
-  so.argv = {"/usr/bin/env",
-             "SLURM_ARRAY_TASK_ID=0",
-             "/usr/bin/setsid",
-             "/bin/bash",
-             batch + "/task.sh",
-             batch,
-             worker,
-             "1",
-             fake.shared,
-             "1",
-             "0",
-             "0"};
-  so.err = ChildStream::to_file(fake.root + "/task.err");
-  const Child child = spawn(so);
-  for (int i = 0; i < 3000 && !std::filesystem::exists(out + "/ready"); ++i) ::usleep(10000);
-  ASSERT_TRUE(std::filesystem::exists(out + "/ready")) << read_file(fake.root + "/task.err");
-  ::kill(child.pid, SIGUSR1);
-  const int status = reap(child.pid);
-  ASSERT_TRUE(WIFEXITED(status)) << status;
-  EXPECT_EQ(WEXITSTATUS(status), 4) << read_file(fake.root + "/task.err");
-  EXPECT_TRUE(std::filesystem::exists(out + "/got_term"));
-  const auto s = json::parse(read_file(out + "/status.json"));
-  EXPECT_EQ(s["exit_code"], 4);
-  EXPECT_EQ(s["time_limit_signal"], true);
-  EXPECT_FALSE(std::filesystem::exists(out + "/status.json.rc"));
+  for (const bool warning : {true, false}) {
+    FakeSlurm fake;
+    const std::string worker = fake_worker(fake, true);
+    const std::string batch = fake.shared + "/batches/1";
+    std::filesystem::create_directories(batch);
+    write_file(batch + "/manifest", hash_of(4) + " 1\n");
+    write_file(batch + "/task.sh", slurm_task_script());
+    const std::string out = fake.shared + "/" + hash_of(4) + "/attempt-1";
+    SpawnOptions so;
+    so.argv = {"/usr/bin/env",
+               "SLURM_ARRAY_TASK_ID=0",
+               "/usr/bin/setsid",
+               "/bin/bash",
+               batch + "/task.sh",
+               batch,
+               worker,
+               "1",
+               fake.shared,
+               "1",
+               "0",
+               "0"};
+    so.err = ChildStream::to_file(fake.root + "/task.err");
+    const Child child = spawn(so);
+    for (int i = 0; i < 3000 && !std::filesystem::exists(out + "/ready"); ++i) ::usleep(10000);
+    ASSERT_TRUE(std::filesystem::exists(out + "/ready")) << read_file(fake.root + "/task.err");
+    if (warning) {
+      ::kill(child.pid, SIGUSR1);
+    } else {
+      ::kill(-child.pid, SIGTERM);  // the whole process group, as slurmstepd does
+    }
+    const int status = reap(child.pid);
+    ASSERT_TRUE(WIFEXITED(status)) << status;
+    EXPECT_EQ(WEXITSTATUS(status), 4) << read_file(fake.root + "/task.err");
+    EXPECT_TRUE(std::filesystem::exists(out + "/got_term"));
+    const auto s = json::parse(read_file(out + "/status.json"));
+    EXPECT_EQ(s["exit_code"], 4);
+    EXPECT_EQ(s["time_limit_signal"], warning);
+    EXPECT_FALSE(std::filesystem::exists(out + "/status.json.rc"));
+  }
 }
 
 TEST(SlurmCheckpoints, TaskScriptRefusesBadArguments) {
