@@ -338,7 +338,9 @@ assert events, "no run_resumed event"
 attempt = os.path.join(run_dir, "attempt-1")
 record = json.load(open(os.path.join(attempt, "slurm.json")))
 tries = record["earlier_tries"]
-assert tries and record["try"] == len(tries) + 1, record
+assert tries, ("the run finished before its first warning: make it longer (settle_time_s)",
+               record)
+assert record["try"] == len(tries) + 1, record
 for n, t in enumerate(tries, 1):
     assert t["try"] == n and t["time_limit_signal"] and t["exit_code"] == 4, t
     assert t["checkpoint_step_at_end"] > (t["checkpoint_step_at_submit"] or -1), t
