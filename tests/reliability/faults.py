@@ -4,6 +4,9 @@
 Each case runs one campaign through faults, lets it finish, stops the service and audits the
 store: every run done exactly once (one result, the right value, no duplicated rows), PRAGMA
 integrity_check ok, and the figures (faults injected, runs lost, runs duplicated) printed.
+The spreading cases (issue 19) kill a checkpointed spreading-smoke run's worker and check that
+each retry resumes from the newest valid checkpoint and that the stored result is an
+uninterrupted worker's, byte for byte.
 
 Usage: faults.py SPREADSENSE_BINARY [--short] [--only CASE[,CASE]] [--seed N] [--json OUT]
 """
@@ -228,6 +231,401 @@ def case_disk_full(c):
     return cid
 
 
+# --- Spreading runs killed and resumed from their checkpoints (issue 19) -----------------------
+#
+# One spreading-smoke run (blade at 100 mm/s: about 40 000 steps, a few seconds of CPU) per
+# campaign on a service with one worker, checkpointed every CHECKPOINT_STEPS steps. The worker is
+# watched from outside: the checkpoint files it writes (their steps) and its CPU time (from /proc)
+# when each appears. A kill freezes it first (SIGSTOP), so that the checkpoint folder then shows
+# exactly what the run had saved, and then SIGKILLs it.
+
+CHECKPOINT_STEPS = 3000
+REMOVAL_INTERVAL_STEPS = 200  # spreading-smoke's: rest and settle pause only every 200 steps
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def spreading_campaign(name):
+    return {
+        "name": name,
+        "base": {"preset": "spreading-smoke", "overrides": {"blade_speed_mm_s": 100.0}},
+        "factors": [{"param": "sliding_friction", "contact": "po/po", "levels": [0.7]}],
+        "design": {"type": "oat"},
+        "limits": {"max_runs": 1, "run_timeout_s": 900, "max_attempts": 8,
+                   "checkpoint_every_steps": CHECKPOINT_STEPS},
+    }
+
+
+def cpu_seconds(pid):
+    """User plus system CPU time of a process (all its threads), or None once it is gone."""
+    try:
+        with open("/proc/%d/stat" % pid) as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def checkpoint_listing(ck_dir):
+    """(steps of the complete checkpoints, names of temporary files of writes in progress)."""
+    try:
+        names = os.listdir(ck_dir)
+    except OSError:
+        return [], []
+    steps = sorted(int(n[len("checkpoint-step-"):-len(".ssckpt")]) for n in names
+                   if n.startswith("checkpoint-step-") and n.endswith(".ssckpt"))
+    return steps, [n for n in names if ".ssckpt.tmp." in n]
+
+
+def checkpoint_path(ck_dir, step):
+    return os.path.join(ck_dir, "checkpoint-step-%015d.ssckpt" % step)
+
+
+class WatchedWorker:
+    """One attempt's worker: the checkpoints it writes as they appear, with its CPU seconds and
+    the wall time then."""
+
+    def __init__(self, server, ck_dir, old_pids, known=(), timeout=120):
+        self.server, self.ck_dir = server, ck_dir
+        deadline = time.time() + timeout
+        self.pid = None
+        while self.pid is None:
+            fresh = [p for p in server.workers_now() if p not in old_pids]
+            if fresh:
+                self.pid = fresh[0]
+            elif time.time() > deadline:
+                raise RuntimeError("no new worker started in %d s" % timeout)
+            else:
+                time.sleep(0.005)
+        self.started = time.time()
+        self.known = set(known)  # left by earlier attempts
+        self.written = []  # (step, cpu_s, wall time) of each checkpoint this worker wrote
+
+    def alive(self):
+        return cpu_seconds(self.pid) is not None
+
+    def poll(self):
+        cpu = cpu_seconds(self.pid)
+        for step in checkpoint_listing(self.ck_dir)[0]:
+            if step not in self.known:
+                self.known.add(step)
+                self.written.append((step, cpu, time.time()))
+        return cpu is not None
+
+    def wait_checkpoints(self, n, timeout=300):
+        """Until this worker has written n checkpoints; False if it ended first."""
+        deadline = time.time() + timeout
+        while len(self.written) < n:
+            if not self.poll():
+                return False
+            if time.time() > deadline:
+                raise RuntimeError("worker %d wrote %d of %d checkpoints in %d s" % (
+                    self.pid, len(self.written), n, timeout))
+            time.sleep(0.01)
+        return True
+
+    def last_interval_wall_s(self):
+        if len(self.written) >= 2:
+            return self.written[-1][2] - self.written[-2][2]
+        return self.written[-1][2] - self.started
+
+    def freeze_and_kill(self, damage=None):
+        """SIGSTOP, read what the run had saved (and run `damage(ck_dir, steps)`), SIGKILL.
+        Returns (steps of the checkpoints then, temporary files then, CPU seconds at the kill)."""
+        os.kill(self.pid, signal.SIGSTOP)
+        # A stopped process's state reads "T"; until then it may still be running.
+        deadline = time.time() + 10
+        while time.time() < deadline:
+            try:
+                with open("/proc/%d/stat" % self.pid) as f:
+                    if f.read().rsplit(")", 1)[1].split()[0] in ("T", "t"):
+                        break
+            except OSError:
+                break
+            time.sleep(0.001)
+        cpu = cpu_seconds(self.pid)
+        steps, temporary = checkpoint_listing(self.ck_dir)
+        if damage:
+            damage(self.ck_dir, steps)
+        os.kill(self.pid, signal.SIGKILL)
+        return steps, temporary, cpu
+
+
+def the_run_hash(c):
+    work = c.db + ".work"
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        hashes = [h for h in os.listdir(work) if os.path.isfile(os.path.join(work, h, "job.json"))] \
+            if os.path.isdir(work) else []
+        if hashes:
+            return hashes[0], os.path.join(work, hashes[0])
+        time.sleep(0.01)
+    raise RuntimeError("no job folder appeared under %s" % work)
+
+
+STRAIGHT = {}  # run hash -> (Popen, out folder): one uninterrupted worker per scene
+
+
+def start_straight_run(c, run_dir, h):
+    """The same job run by a worker that is never stopped and has no checkpoints, in parallel."""
+    if h not in STRAIGHT:
+        out = os.path.join(os.path.dirname(c.dir), "straight-" + h[:12])
+        job = os.path.join(out + ".job.json")
+        os.makedirs(out, exist_ok=True)
+        shutil.copyfile(os.path.join(run_dir, "job.json"), job)
+        proc = subprocess.Popen([c.binary, "worker", "--job", job, "--out", out, "--threads", "1"],
+                                stdout=subprocess.DEVNULL, stderr=open(out + ".stderr.log", "wb"))
+        STRAIGHT[h] = (proc, out)
+    return STRAIGHT[h]
+
+
+def without_timings(path):
+    with open(path) as f:
+        j = json.load(f)
+    j.pop("timings", None)
+    return j
+
+
+def read_bytes(path):
+    with open(path, "rb") as f:
+        return f.read()
+
+
+def check_same_as_straight(c, s, h, run_dir, attempts):
+    """The stored result and the last attempt's files against the uninterrupted run's."""
+    proc, straight = STRAIGHT[h]
+    if proc.wait(timeout=600) != 0:
+        raise RuntimeError("the uninterrupted worker exited %s" % proc.returncode)
+    problems = []
+    attempt = os.path.join(run_dir, "attempt-%d" % attempts)
+    expected = without_timings(os.path.join(straight, "result.json"))
+    if without_timings(os.path.join(attempt, "result.json")) != expected:
+        problems.append("attempt-%d/result.json (timings aside) differs from the uninterrupted run's" % attempts)
+    state = read_bytes(os.path.join(attempt, "final_state.data"))
+    if not state or state != read_bytes(os.path.join(straight, "final_state.data")):
+        problems.append("attempt-%d/final_state.data differs from the uninterrupted run's" % attempts)
+    st, run = s.request("GET", "/api/runs/" + h)
+    if st != 200:
+        return problems + ["GET /api/runs: %s %s" % (st, run)]
+    # The store keeps numeric metrics as numbers (null as NaN, read back as null) and every
+    # other metric, each of the result's series and its timings as JSON text.
+    numbers = {k: v for k, v in expected["metrics"].items()
+               if v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))}
+    others = {k: v for k, v in expected["metrics"].items() if k not in numbers}
+    for k, v in expected.get("series", {}).items():
+        others["series." + k if k in others else k] = v
+    stored_series = {k: v for k, v in run["series"].items() if k != "timings"}
+    if run["metrics"] != numbers:
+        diff = sorted(k for k in set(numbers) | set(run["metrics"]) if numbers.get(k) != run["metrics"].get(k))
+        problems.append("stored metrics differ from the uninterrupted run's: %s" % diff[:8])
+    if stored_series != others:
+        diff = sorted(k for k in set(others) | set(stored_series) if others.get(k) != stored_series.get(k))
+        problems.append("stored series differ from the uninterrupted run's: %s" % diff[:8])
+    c.notes.append("result: %d metrics and %d series stored, result.json and final_state.data (%d B) "
+                   "identical to the uninterrupted run's" % (len(numbers), len(others), len(state))
+                   if not problems else "result differs")
+    return problems
+
+
+def resumed_events(db, cid):
+    conn = sqlite3.connect("file:%s?mode=ro" % db, uri=True)
+    try:
+        rows = conn.execute("SELECT message FROM events WHERE campaign_id = ? AND kind = 'run_resumed' "
+                            "ORDER BY id", (cid,)).fetchall()
+    finally:
+        conn.close()
+    out = {}
+    for (message,) in rows:  # "attempt N resumed from step S (a checkpoint)"
+        words = message.split()
+        out[int(words[1])] = int(words[words.index("step") + 1])
+    return out
+
+
+def phase_of(step, result):
+    """rest, spreading or settle, from the uninterrupted run's own figures."""
+    t = result["timings"]
+    rest_end = round(result["metrics"]["rest_end_time_ms"] * 1e-3 / t["dt_s"])
+    settle_steps = round(3.0e-3 / t["dt_s"])  # spreading-smoke's settle_time_ms
+    if step < rest_end:
+        return "rest"
+    return "settle" if step >= t["steps"] - settle_steps else "spreading"
+
+
+def finish_spreading_campaign(c, s, cid, h, run_dir, kills):
+    """Completion after `kills` kills: one attempt per kill plus the last, the checkpoints gone,
+    the result the uninterrupted run's. Returns the problems found."""
+    final = s.wait_campaign(cid, timeout=900)
+    problems = []
+    st, run = s.request("GET", "/api/runs/" + h)
+    if final["status"] != "done" or run.get("status") != "done":
+        problems.append("campaign %s, run %s" % (final["status"], run.get("status")))
+    if run.get("attempts") != kills + 1:
+        problems.append("%s attempts for %d kills" % (run.get("attempts"), kills))
+    if os.path.exists(os.path.join(run_dir, "checkpoints")):
+        problems.append("the checkpoints were not removed once the result was stored")
+    if not problems:
+        problems += check_same_as_straight(c, s, h, run_dir, kills + 1)
+    return problems
+
+
+def case_spreading_worker_sigkill(c):
+    """A spreading run's worker SIGKILLed three times at random moments: each retry resumes from
+    the newest checkpoint the killed worker had written, so a kill loses at most the steps of one
+    checkpoint interval, and the result is the uninterrupted run's."""
+    s = c.server(workers=1).start()
+    cid = s.submit(spreading_campaign("faults-spreading-kill"))
+    h, run_dir = the_run_hash(c)
+    ck_dir = os.path.join(run_dir, "checkpoints")
+    start_straight_run(c, run_dir, h)
+    kills, old, steps = [], set(), []
+    for k in range(3):
+        w = WatchedWorker(s, ck_dir, old, steps)
+        old.add(w.pid)
+        # A random moment: after 1 to 4 checkpoints of this attempt, a random part of the
+        # next interval (measured by the last one) later.
+        n, part = c.rng.randint(1, 4), c.rng.random()
+        if not w.wait_checkpoints(n):
+            raise RuntimeError("the run ended before kill %d" % (k + 1))
+        if kills:
+            kills[-1]["next_checkpoint"] = w.written[0][0]
+        delay = part * w.last_interval_wall_s()
+        t_end = time.time() + delay
+        while time.time() < t_end:
+            w.poll()
+            time.sleep(0.005)
+        w.poll()
+        steps, temporary, cpu = w.freeze_and_kill()
+        c.injected += 1
+        newest = steps[-1] if steps else 0
+        newest_cpu = dict((st, cp) for st, cp, _ in w.written).get(newest)
+        kills.append(dict(n=n, part=part, delay=delay, newest=newest, temporary=temporary,
+                          lost_cpu=None if newest_cpu is None or cpu is None else cpu - newest_cpu,
+                          written=list(w.written)))
+    # The last attempt: its first checkpoint (or its end) bounds the third kill's step.
+    w = WatchedWorker(s, ck_dir, old, steps)
+    while w.poll() and not w.written:
+        time.sleep(0.01)
+    problems = finish_spreading_campaign(c, s, cid, h, run_dir, len(kills))
+    with open(os.path.join(STRAIGHT[h][1], "result.json")) as f:
+        straight = json.load(f)
+    kills[-1]["next_checkpoint"] = w.written[0][0] if w.written else straight["timings"]["steps"]
+    resumed = resumed_events(c.db, cid)
+    spacings = []
+    for kill in kills:
+        steps = [st for st, _, _ in kill["written"]]
+        spacings += [b - a for a, b in zip(steps, steps[1:])]
+    for k, kill in enumerate(kills):
+        attempt = k + 2
+        got = resumed.get(attempt)
+        nxt = kill["next_checkpoint"]
+        # The kill's step lies in [newest, nxt]: past the newest checkpoint the folder held at
+        # the kill, and not past the checkpoint the same deterministic run writes next (its
+        # temporary file shows a kill inside that write).
+        cpu_text = ("%.2f s CPU lost" % kill["lost_cpu"]) if kill["lost_cpu"] is not None else "CPU lost unknown"
+        c.notes.append("kill %d (after %d checkpoints + %.2f of an interval = %.2f s): newest checkpoint "
+                       "step %d (%s), kill at a step in [%d, %s], attempt %d resumed from step %s; %s%s" % (
+                           k + 1, kill["n"], kill["part"], kill["delay"], kill["newest"],
+                           phase_of(kill["newest"], straight), kill["newest"], nxt, attempt, got,
+                           cpu_text, ", inside a write (%s)" % kill["temporary"][0] if kill["temporary"] else ""))
+        if got != kill["newest"]:
+            problems.append("attempt %d resumed from step %s, not from the newest checkpoint %d" % (
+                attempt, got, kill["newest"]))
+        if nxt is None or nxt - kill["newest"] > CHECKPOINT_STEPS + REMOVAL_INTERVAL_STEPS - 1:
+            problems.append("kill %d: up to %s steps lost, more than one interval" % (
+                k + 1, None if nxt is None else nxt - kill["newest"]))
+    if spacings and max(spacings) > CHECKPOINT_STEPS + REMOVAL_INTERVAL_STEPS - 1:
+        problems.append("checkpoints %d steps apart, the interval is %d" % (max(spacings), CHECKPOINT_STEPS))
+    interval_cpu = [(b[1] - a[1]) for kill in kills for a, b in zip(kill["written"], kill["written"][1:])
+                    if a[1] is not None and b[1] is not None]
+    if interval_cpu:
+        c.notes.append("one checkpoint interval (%d steps) cost %.2f-%.2f s CPU; checkpoints %d-%d steps apart" % (
+            CHECKPOINT_STEPS, min(interval_cpu), max(interval_cpu), min(spacings), max(spacings)))
+    s.stop()
+    c.checked = problems
+    c.expect_extra_attempts = c.injected  # each kill costs its run one attempt, exactly
+    return cid
+
+
+def damage_newest(how, rng, notes):
+    """A `damage` for freeze_and_kill: bytes of the newest checkpoint flipped, or the file cut."""
+    def damage(ck_dir, steps):
+        if len(steps) < 2:
+            raise RuntimeError("fewer than two checkpoints to damage the newest of: %s" % steps)
+        path = checkpoint_path(ck_dir, steps[-1])
+        size = os.path.getsize(path)
+        if how == "flipped":
+            at = rng.randrange(size // 4, size - 16)
+            with open(path, "r+b") as f:
+                f.seek(at)
+                chunk = f.read(8)
+                f.seek(at)
+                f.write(bytes(b ^ 0xFF for b in chunk))
+            notes.append("newest checkpoint (step %d, %d B): 8 bytes flipped at offset %d" % (steps[-1], size, at))
+        else:
+            keep = rng.randrange(size // 4, size - 1)
+            os.truncate(path, keep)
+            notes.append("newest checkpoint (step %d, %d B): truncated to %d B" % (steps[-1], size, keep))
+    return damage
+
+
+def case_spreading_damaged_checkpoint(c):
+    """The newest checkpoint of a killed spreading run damaged (bytes flipped; at the second kill
+    truncated): the retry reports it, resumes from the previous one, and the result is the
+    uninterrupted run's."""
+    s = c.server(workers=1).start()
+    cid = s.submit(spreading_campaign("faults-spreading-damaged"))
+    h, run_dir = the_run_hash(c)
+    ck_dir = os.path.join(run_dir, "checkpoints")
+    start_straight_run(c, run_dir, h)
+    old, kills, steps = set(), [], []
+    for k, how in enumerate(("flipped", "truncated")):
+        w = WatchedWorker(s, ck_dir, old, steps)
+        old.add(w.pid)
+        if not w.wait_checkpoints(2 + c.rng.randint(0, 1)):
+            raise RuntimeError("the run ended before kill %d" % (k + 1))
+        steps, _, _ = w.freeze_and_kill(damage_newest(how, c.rng, c.notes))
+        c.injected += 1
+        kills.append((how, steps[-2], steps[-1]))
+    problems = finish_spreading_campaign(c, s, cid, h, run_dir, len(kills))
+    resumed = resumed_events(c.db, cid)
+    for k, (how, previous, damaged) in enumerate(kills):
+        attempt = k + 2
+        with open(os.path.join(run_dir, "attempt-%d" % attempt, "stderr.log"), errors="replace") as f:
+            log = f.read()
+        reason = "checksum mismatch" if how == "flipped" else "truncated or padded"
+        skipped = [line for line in log.splitlines()
+                   if "skipping" in line and "%015d" % damaged in line and reason in line]
+        said = os.path.basename(skipped[0]) if skipped else "no skip reported"
+        c.notes.append("attempt %d: skipping %s; resumed from step %s (the previous checkpoint is %d)" % (
+            attempt, said, resumed.get(attempt), previous))
+        if not skipped:
+            problems.append("attempt %d did not report the %s checkpoint %d as '%s'" % (attempt, how, damaged, reason))
+        if resumed.get(attempt) != previous:
+            problems.append("attempt %d resumed from step %s, not the previous checkpoint %d" % (
+                attempt, resumed.get(attempt), previous))
+    s.stop()
+    c.checked = problems
+    c.expect_extra_attempts = c.injected  # each kill costs its run one attempt, exactly
+    return cid
+
+
+def spreading_audit(db, cid):
+    """The store's own consistency for a campaign of spreading runs (no closed form to check)."""
+    conn = sqlite3.connect("file:%s?mode=ro" % db, uri=True)
+    try:
+        integrity = conn.execute("PRAGMA integrity_check").fetchone()[0]
+        fk = conn.execute("PRAGMA foreign_key_check").fetchall()
+        status = conn.execute("SELECT status FROM campaigns WHERE id = ?", (cid,)).fetchone()[0]
+        runs = conn.execute("SELECT r.status, r.attempts FROM campaign_runs cr JOIN runs r ON "
+                            "r.hash = cr.run_hash WHERE cr.campaign_id = ?", (cid,)).fetchall()
+    finally:
+        conn.close()
+    lost = sum(1 for st, _ in runs if st != "done")
+    return {"campaign_status": status, "integrity": integrity, "foreign_key_errors": len(fk),
+            "runs": len(runs), "done": len(runs) - lost, "lost": lost, "wrong_values": 0,
+            "duplicated_in_store": 0, "computed_twice": 0, "attempts": sum(a for _, a in runs),
+            "injected_by_workers": {}}
+
+
 class Skip(Exception):
     pass
 
@@ -240,6 +638,8 @@ CASES = [
     ("worker_hang", case_worker_hang),
     ("corrupt_result", case_corrupt_result),
     ("disk_full", case_disk_full),
+    ("spreading_sigkill", case_spreading_worker_sigkill),
+    ("spreading_damaged", case_spreading_damaged_checkpoint),
 ]
 
 
@@ -263,16 +663,17 @@ def main():
         c = Case(name, tmp, a.binary, rng, a.short)
         c.max_extra_attempts = None
         c.injected_from_workers = None
+        c.checked = None  # the problems a case found itself (spreading runs: no closed form)
         t0 = time.time()
         try:
             cid = fn(c)
-            r = audit(c.db, cid)
+            r = audit(c.db, cid) if c.checked is None else spreading_audit(c.db, cid)
             if c.injected_from_workers:
                 c.injected = sum(r["injected_by_workers"].get(m, 0) for m in c.injected_from_workers.split(","))
                 c.max_extra_attempts = c.injected  # each injected fault costs one attempt, exactly
                 c.expect_extra_attempts = c.injected
             extra = r["attempts"] - r["runs"]
-            problems = []
+            problems = list(c.checked or [])
             if r["integrity"] != "ok":
                 problems.append("integrity_check: " + r["integrity"])
             if r["foreign_key_errors"]:
