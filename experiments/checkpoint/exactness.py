@@ -9,15 +9,15 @@ cancelled, exit 4) and started again with the same folder until they complete:
   twice                     two stops in one run: in the blade's sweep, then in the settle
   kill-in-write             SIGKILLs at random moments while the run writes a checkpoint at
                             nearly every pause point (--checkpoint-every-steps 1 in the blade's
-                            sweep, where every step is one): a temporary NAME.tmp.PID file left
-                            in the folder shows a kill that landed inside a write; each restart
+                            sweep, where every step is one), until 3 landed inside a write: a
+                            temporary NAME.tmp.PID file left in the folder shows one; each restart
                             resumes from the newest complete checkpoint.
 Every run must end with the uninterrupted run's status, result.json (timings aside) and
 final_state.data, byte for byte. Random steps and delays come from --seed and are printed.
 
   python3 experiments/checkpoint/exactness.py BUILD/spreadsense [--preset spreading-quick]
       [--threads 1,2] [--seed 1] [--only rest,spreading,twice,kill-in-write] [--work DIR]
-      [--overrides '{"blade_speed_mm_s": 100}']
+      [--overrides '{"blade_speed_mm_s": 100}'] [--reuse]
 
 Results: experiments/checkpoint/results/exactness-<preset>.json and a table on stdout. Runs
 use OMP_WAIT_POLICY=passive (OpenMP spinning on a busy 2-core machine is very slow).
@@ -72,10 +72,12 @@ class Runs:
             cmd += ["--checkpoint", ck, "--checkpoint-every-steps", str(every)]
         return cmd
 
-    def straight(self):
+    def straight(self, reuse=False):
         out = os.path.join(self.work, "straight")
         t0 = time.time()
-        subprocess.run(self.command(out), check=True, stdout=subprocess.DEVNULL, env=ENV)
+        reused = reuse and os.path.isfile(os.path.join(out, "result.json"))
+        if not reused:
+            subprocess.run(self.command(out), check=True, stdout=subprocess.DEVNULL, env=ENV)
         self.reference = out
         self.result = load(os.path.join(out, "result.json"))
         t = self.result["timings"]
@@ -86,7 +88,7 @@ class Runs:
         self.total = t["steps"]
         self.rest_end = round(m["rest_end_time_ms"] * 1e-3 / dt)
         self.settle_start = self.total - round(scene["settle_time_ms"] * 1e-3 / dt)
-        return time.time() - t0
+        return None if reused else time.time() - t0
 
     def phase(self, step):
         if step < self.rest_end:
@@ -163,16 +165,18 @@ class Runs:
         return self.row(name, out, t0, problems, stops=stops)
 
     def row(self, name, out, t0, problems, **extra):
-        same_result, same_state = (False, False) if problems else self.same_as_reference(out)
-        if not problems and not (same_result and same_state):
+        finished = os.path.isfile(os.path.join(out, "result.json"))
+        same_result, same_state = self.same_as_reference(out) if finished else (False, False)
+        if not (same_result and same_state):
             problems.append("differs from the uninterrupted run (result %s, final state %s)" % (
                 "same" if same_result else "differs", "same" if same_state else "differs"))
         return dict(threads=self.threads, case=name, same_result=same_result, same_state=same_state,
                     ok=not problems, problems=problems, wall_s=round(time.time() - t0, 1), **extra)
 
-    def killed_in_writes(self, rng, kills=4):
+    def killed_in_writes(self, rng, inside_wanted=3, most=12):
         """SIGTERM once in the sweep, then SIGKILLs while nearly every pause point writes a
-        checkpoint, then completion at the watching interval."""
+        checkpoint (at least 4, until `inside_wanted` of them landed inside a write or `most`
+        were sent), then completion at the watching interval."""
         name = "kill-in-write"
         out, ck, log = (os.path.join(self.work, name + s) for s in ("", "-ck", ".err"))
         shutil.rmtree(ck, ignore_errors=True)
@@ -182,8 +186,8 @@ class Runs:
         first = self.segment(out, ck, WATCH_EVERY, log, stop_at=rng.randrange(lo, hi), part=rng.random())
         if first["rc"] != 4:
             problems.append("the stop in the sweep ended with exit %s" % first["rc"])
-        newest = first["newest"]
-        for _ in range(kills):
+        newest, inside = first["newest"], 0
+        while len(rows) < 4 or (inside < inside_wanted and len(rows) < most):
             delay = rng.uniform(0.5, 2.0)
             # Started from the newest checkpoint: the kill comes `delay` s after that start.
             s = self.segment(out, ck, 1, log, stop_at=0, delay=delay, sig=signal.SIGKILL)
@@ -195,12 +199,12 @@ class Runs:
             rows.append(dict(delay_s=round(delay, 3), resumed_from=s["resumed"], newest_after=s["newest"],
                              temporary=s["temporary"], phase=self.phase(s["newest"] or 0)))
             newest = s["newest"]
+            inside += bool(s["temporary"])
         last = self.segment(out, ck, WATCH_EVERY, log)
         if last["rc"] != 0:
             problems.append("the last start ended with exit %s" % last["rc"])
         if last["resumed"] != newest:
             problems.append("the last start resumed from %s, not the newest %s" % (last["resumed"], newest))
-        inside = sum(1 for r in rows if r["temporary"])
         if inside == 0:
             problems.append("no kill landed inside a checkpoint write (no NAME.tmp.PID left)")
         return self.row(name, out, t0, problems, kills=rows, kills_inside_a_write=inside)
@@ -241,6 +245,8 @@ def main():
     ap.add_argument("--only", default="")
     ap.add_argument("--overrides", default="{}", help="top-level scene keys to change (JSON)")
     ap.add_argument("--work", default="/tmp/ss-exactness")
+    ap.add_argument("--reuse", action="store_true",
+                    help="keep the uninterrupted runs already in --work (same binary and scene)")
     a = ap.parse_args()
     rng = random.Random(a.seed)
     only = set(filter(None, a.only.split(",")))
@@ -256,15 +262,17 @@ def main():
     rows, summary = [], []
     for threads in [int(t) for t in a.threads.split(",")]:
         runs = Runs(a.binary, scene_path, threads, os.path.join(a.work, "t%d" % threads))
-        wall = runs.straight()
+        wall = runs.straight(a.reuse)
         t = runs.result["timings"]
         summary.append(dict(threads=threads, steps=runs.total, rest_end=runs.rest_end,
                             settle_start=runs.settle_start, particles=t["particles"],
-                            particles_final=t["particles_final"], straight_wall_s=round(wall, 1),
+                            particles_final=t["particles_final"],
+                            straight_wall_s=None if wall is None else round(wall, 1),
                             straight_cpu_s=t["cpu_time_s"]))
         print("%d  uninterrupted: %d particles (%d at the end), %d steps (rest until %d, settle from %d), "
-              "%.1f s wall, %.1f s CPU" % (threads, t["particles"], t["particles_final"], runs.total,
-                                           runs.rest_end, runs.settle_start, wall, t["cpu_time_s"]))
+              "%s s wall, %.1f s CPU" % (threads, t["particles"], t["particles_final"], runs.total,
+                                         runs.rest_end, runs.settle_start,
+                                         "(reused)" if wall is None else "%.1f" % wall, t["cpu_time_s"]))
         # One stop in the rest, one in the sweep, and two in one run: in the sweep, then in
         # the settle.
         plans = [("rest", [window(runs, "rest", rng)]), ("spreading", [window(runs, "spreading", rng)]),
@@ -285,8 +293,22 @@ def main():
         print("final states of the uninterrupted runs at %d and %d threads: %s" % (
             summary[0]["threads"], summary[1]["threads"], "differ" if differ else "identical"))
     out = os.path.join(HERE, "results", "exactness-%s%s.json" % (a.preset, "" if a.overrides == "{}" else "-overrides"))
+    # A partial run (--only, --threads) replaces its own rows of the results and keeps the rest.
+    for r in rows:
+        r["seed"] = a.seed
+    kept, kept_summary = [], []
+    if (only or a.reuse) and os.path.isfile(out):
+        before = load(out)
+        done = {(r["threads"], r["case"]) for r in rows}
+        kept = [r for r in before["runs"] if (r["threads"], r["case"]) not in done]
+        fresh = {v["threads"] for v in summary if v["straight_wall_s"] is not None}
+        kept_summary = [u for u in before["uninterrupted"] if u["threads"] not in fresh]
+        summary = [v for v in summary if v["threads"] in fresh or
+                   v["threads"] not in {u["threads"] for u in kept_summary}]
     with open(out, "w") as f:
-        json.dump(dict(preset=a.preset, seed=a.seed, uninterrupted=summary, runs=rows), f, indent=1)
+        json.dump(dict(preset=a.preset, overrides=json.loads(a.overrides),
+                       uninterrupted=sorted(kept_summary + summary, key=lambda u: u["threads"]),
+                       runs=sorted(kept + rows, key=lambda r: r["threads"])), f, indent=1)
     failed = [r for r in rows if not r["ok"]]
     print("exactness: %d of %d runs identical to the uninterrupted run%s (%s)" % (
         len(rows) - len(failed), len(rows), "" if not failed else ", FAILED", out))

@@ -480,9 +480,9 @@ def case_spreading_worker_sigkill(c):
     for k in range(3):
         w = WatchedWorker(s, ck_dir, old, steps)
         old.add(w.pid)
-        # A random moment: after 1 to 4 checkpoints of this attempt, a random part of the
+        # A random moment: after 1 to 3 checkpoints of this attempt, a random part of the
         # next interval (measured by the last one) later.
-        n, part = c.rng.randint(1, 4), c.rng.random()
+        n, part = c.rng.randint(1, 3), c.rng.random()
         if not w.wait_checkpoints(n):
             raise RuntimeError("the run ended before kill %d" % (k + 1))
         if kills:
@@ -509,10 +509,13 @@ def case_spreading_worker_sigkill(c):
         straight = json.load(f)
     kills[-1]["next_checkpoint"] = w.written[0][0] if w.written else straight["timings"]["steps"]
     resumed = resumed_events(c.db, cid)
-    spacings = []
+    spacings = []  # between the checkpoints each killed worker wrote
     for kill in kills:
-        steps = [st for st, _, _ in kill["written"]]
-        spacings += [b - a for a, b in zip(steps, steps[1:])]
+        written = [step for step, _, _ in kill["written"]]
+        spacings += [b - a for a, b in zip(written, written[1:])]
+    # One interval, up to the pause point where the checkpoint is due (the rest and the settle
+    # pause every 200 steps, the sweep at every step).
+    interval = CHECKPOINT_STEPS + REMOVAL_INTERVAL_STEPS - 1
     for k, kill in enumerate(kills):
         attempt = k + 2
         got = resumed.get(attempt)
@@ -529,10 +532,10 @@ def case_spreading_worker_sigkill(c):
         if got != kill["newest"]:
             problems.append("attempt %d resumed from step %s, not from the newest checkpoint %d" % (
                 attempt, got, kill["newest"]))
-        if nxt is None or nxt - kill["newest"] > CHECKPOINT_STEPS + REMOVAL_INTERVAL_STEPS - 1:
+        if nxt is None or nxt - kill["newest"] > interval:
             problems.append("kill %d: up to %s steps lost, more than one interval" % (
                 k + 1, None if nxt is None else nxt - kill["newest"]))
-    if spacings and max(spacings) > CHECKPOINT_STEPS + REMOVAL_INTERVAL_STEPS - 1:
+    if spacings and max(spacings) > interval:
         problems.append("checkpoints %d steps apart, the interval is %d" % (max(spacings), CHECKPOINT_STEPS))
     interval_cpu = [(b[1] - a[1]) for kill in kills for a, b in zip(kill["written"], kill["written"][1:])
                     if a[1] is not None and b[1] is not None]
