@@ -100,8 +100,9 @@ same straight settled
 "$bin" sim smoke.json --out killed --quiet --checkpoint ck2 --checkpoint-every-steps 3000 \
   > /dev/null 2> killed.err &
 pid=$!
-for _ in $(seq 1 200); do
-  [ "$(ls ck2 2> /dev/null | grep -c ssckpt)" -ge 2 ] && break
+# Two complete checkpoints (a NAME.tmp.PID of a write in progress does not count).
+for _ in $(seq 1 600); do
+  [ "$(ls ck2 2> /dev/null | grep -c '\.ssckpt$')" -ge 2 ] && break
   sleep 0.1
 done
 kill -KILL "$pid" 2> /dev/null
@@ -111,7 +112,11 @@ newest="$(ls ck2/*.ssckpt | sort | tail -1)"
 printf 'XXXX' | dd of="$newest" bs=1 seek=200 conv=notrunc status=none
 "$bin" sim smoke.json --out killed --quiet --checkpoint ck2 --threads 2 > /dev/null 2> other.err &
 pid=$!
-sleep 0.5
+for _ in $(seq 1 600); do  # until it has looked at both checkpoints
+  grep -q "this run uses 2" other.err && break
+  kill -0 "$pid" 2> /dev/null || break
+  sleep 0.1
+done
 kill -KILL "$pid" 2> /dev/null
 wait "$pid" 2> /dev/null
 grep -q "1 threads, this run uses 2" other.err || fail "a checkpoint of 1 thread was not skipped at 2"
