@@ -10,8 +10,10 @@ overhead of the default interval on a long spreading run.
       spreading-standard's physics on a plate of PLATE mm (supply as long), checkpointed at the
       default interval (`--checkpoint` with no interval: every 300 s for a run estimated over
       10 minutes): the share of the run's wall time spent on checkpoints. About 25 CPU-minutes
-      at 3 mm. Stopped and started again, it resumes from its own checkpoint (the figures are
-      then those of the last segment; the script says so).
+      at 3 mm. Stopped by SIGTERM, the run writes a last checkpoint and its result (status
+      cancelled) still holds the figures of the time it ran (`--report-only` reports them);
+      started again, it resumes from its own checkpoint (the figures are then those of the
+      last segment; the script says so).
 
 Every figure comes from the run's own timings.checkpoints (engine/scenes/run_checkpoints.hpp).
 Results: experiments/checkpoint/results/{smoke,plate-<mm>mm}.json and a line on stdout.
@@ -99,19 +101,28 @@ def plate(args):
                                     check=True, capture_output=True, text=True).stdout)
     print("plate %g mm: %d particles, estimated %.0f s at one core" %
           (mm, est["particles"], est["wall_time_s"]), file=sys.stderr, flush=True)
-    run([args.binary, "sim", path, "--out", os.path.join(work, "run"), "--quiet",
-         "--threads", str(args.threads), "--checkpoint", os.path.join(work, "ck")],
-        stdout=subprocess.DEVNULL)
-    t = result(os.path.join(work, "run"))["timings"]
+    if not args.report_only:
+        # Exit 4: stopped by SIGTERM (after a last checkpoint); its result still has the figures.
+        cmd = [args.binary, "sim", path, "--out", os.path.join(work, "run"), "--quiet",
+               "--threads", str(args.threads), "--checkpoint", os.path.join(work, "ck")]
+        print("+ " + " ".join(cmd), file=sys.stderr, flush=True)
+        rc = subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode
+        if rc not in (0, 4):
+            sys.exit("the plate run failed (exit %d)" % rc)
+    res = result(os.path.join(work, "run"))
+    t = res["timings"]
     c = t["checkpoints"]
-    out = {"plate_mm": mm, "threads": args.threads, "particles": t["particles"],
+    out = {"plate_mm": mm, "threads": args.threads, "status": res["status"],
+           "cpu_time_s": t.get("cpu_time_s"), "steps": t.get("steps"), "particles": t["particles"],
            "estimated_wall_s": est["wall_time_s"], "wall_time_s": t["wall_time_s"],
            "checkpoint_every_s": c["every_s"], "checkpoints_written": c["written"],
            "checkpoint_write_s": c["write_s"], "last_bytes": c["last_bytes"],
            "overhead_percent": 100.0 * c["write_s"] / t["wall_time_s"],
+           "write_ms_mean": 1e3 * c["write_s"] / max(1, c["written"]),
+           "bytes_per_particle": c["last_bytes"] / t["particles"],
            "resumed_from_step": c["resumed_from_step"]}
-    print("plate %g mm: %d checkpoints every %g s took %.3f s of %.0f s wall (%.4f %%)%s" %
-          (mm, c["written"], c["every_s"], c["write_s"], t["wall_time_s"],
+    print("plate %g mm (%s): %d checkpoints every %g s took %.3f s of %.0f s wall (%.4f %%)%s" %
+          (mm, res["status"], c["written"], c["every_s"], c["write_s"], t["wall_time_s"],
            out["overhead_percent"],
            "" if c["resumed_from_step"] is None else
            " (last segment only: resumed from step %d)" % c["resumed_from_step"]))
@@ -125,6 +136,9 @@ def main():
     ap.add_argument("--plate-mm", type=float, default=3.0)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--work", default=os.path.join(HERE, "work"))
+    ap.add_argument("--report-only", action="store_true",
+                    help="plate: report the run already in the work folder (e.g. one stopped by "
+                         "SIGTERM) without running")
     args = ap.parse_args()
     out = smoke(args) if args.what == "smoke" else plate(args)
     os.makedirs(os.path.join(HERE, "results"), exist_ok=True)
