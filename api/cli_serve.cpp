@@ -158,8 +158,7 @@ int refuse(const std::string& why) {
 // or a refusal already explained on stderr).
 std::optional<int> read_options(const std::vector<std::string>& args, Options& o) {
   if (const char* env = std::getenv("SPREADSENSE_TOKEN")) o.token = env;
-  CLI::App app;
-  make_strict(app);
+  CommandLine app;
   add_help_flag(app);
   campaign::add_executor_flags(app, o.executor);
   add_value_flag(app, "--db", [&o](const std::string& v) { o.db = v; });

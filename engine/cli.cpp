@@ -47,7 +47,7 @@ const std::atomic<bool>* install_cancel_handler() {
   return &g_cancel;
 }
 
-void add_checkpoint_flags(CLI::App& app, CheckpointOptions& options) {
+void add_checkpoint_flags(CommandLine& app, CheckpointOptions& options) {
   add_value_flag(app, "--checkpoint", [&options](const std::string& v) {
     if (v.empty()) throw InputError("", "--checkpoint needs a directory");
     options.dir = v;
@@ -76,7 +76,7 @@ void finish_checkpoint_options(CheckpointOptions& options, const json& scene_jso
   options.scene_hash = checkpoint_scene_hash(scene_json);
 }
 
-void add_threads_flag(CLI::App& app, int& threads) {
+void add_threads_flag(CommandLine& app, int& threads) {
   add_value_flag(app, "--threads", [&threads](const std::string& v) {
     threads = static_cast<int>(integer_flag_value("--threads", v, 1, 256));
   });
@@ -89,8 +89,7 @@ int cmd_scene(const std::vector<std::string>& args) {
       "file)\n";
   std::string preset, file;
   bool estimate = false;
-  CLI::App app;
-  make_strict(app);
+  CommandLine app;
   add_value_flag(app, "--preset", [&preset](const std::string& v) { preset = v; });
   add_value_flag(app, "--file", [&file](const std::string& v) { file = v; });
   add_switch(app, "--estimate", estimate);
@@ -138,8 +137,7 @@ int cmd_sim(const std::vector<std::string>& args) {
   int threads = 1;
   bool quiet = false;
   CheckpointOptions checkpoint;
-  CLI::App app;
-  make_strict(app);
+  CommandLine app;
   add_positional(app, "SCENE", scene_path);
   add_value_flag(app, "--out", [&out_dir](const std::string& v) { out_dir = v; });
   add_threads_flag(app, threads);
@@ -190,8 +188,7 @@ int cmd_sim(const std::vector<std::string>& args) {
 
 int cmd_analyze(const std::vector<std::string>& args) {
   std::string state, scene_path, out_dir;
-  CLI::App app;
-  make_strict(app);
+  CommandLine app;
   add_positional(app, "STATE", state);
   add_value_flag(app, "--scene", [&scene_path](const std::string& v) { scene_path = v; });
   add_value_flag(app, "--out", [&out_dir](const std::string& v) { out_dir = v; });

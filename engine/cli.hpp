@@ -8,11 +8,10 @@
 
 #include "engine/worker/exit_code.hpp"
 
-namespace CLI {
-class App;
-}
 
 namespace ss {
+
+class CommandLine;
 
 struct CheckpointOptions;
 class Scene;
@@ -29,10 +28,10 @@ int cmd_analyze(const std::vector<std::string>& args);
 // --- shared by the subcommands
 // `--threads N` on the subcommand's command line (engine/util/command_line.hpp): an integer in
 // [1, 256], else the refusal "--threads must be an integer in [1, 256], got "V"".
-void add_threads_flag(CLI::App& app, int& threads);
+void add_threads_flag(CommandLine& app, int& threads);
 // `--checkpoint DIR`, `--checkpoint-every-steps N`, `--checkpoint-every-s S` (wall clock);
 // with a directory and no interval, see finish_checkpoint_options.
-void add_checkpoint_flags(CLI::App& app, CheckpointOptions& options);
+void add_checkpoint_flags(CommandLine& app, CheckpointOptions& options);
 // With a directory and no interval: every kDefaultCheckpointEveryS seconds, unless the scene's
 // estimate says the run takes at most kShortRunS (then only when it is stopped: SIGTERM).
 inline constexpr double kDefaultCheckpointEveryS = 300;

@@ -95,3 +95,17 @@ find_package(Python3 COMPONENTS Interpreter QUIET)
 if(Python3_FOUND)
   add_test(NAME code_shape COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/style/code_shape.py ${PROJECT_SOURCE_DIR})
 endif()
+
+# The long tests start first, so that with `ctest -j2` the hundreds of short ones fill the other
+# slot instead of two long ones ending the run alone (a fresh clone has no CTest cost data; COST
+# is the order CTest uses then). Rough seconds on a quiet 2-core machine.
+foreach(entry reliability_load:250 accuracy_study_small:210 fuzz_parsers:180
+              browser_dashboard:170 campaign_smoke:110 slurm_cluster:60 reliability_faults:40
+              cli_checkpoint_resume:25 reliability_security:20 bench_smoke:12)
+  string(REPLACE ":" ";" pair ${entry})
+  list(GET pair 0 name)
+  list(GET pair 1 cost)
+  if(TEST ${name})
+    set_tests_properties(${name} PROPERTIES COST ${cost})
+  endif()
+endforeach()

@@ -1,9 +1,9 @@
 // CLI11 outcomes turned into the subcommands' own: see command_line.hpp.
 #include "engine/util/command_line.hpp"
 
-#include <optional>
-
+#include <CLI/CLI.hpp>
 #include <iostream>
+#include <optional>
 
 #include "engine/input_error.hpp"
 #include "engine/worker/exit_code.hpp"
@@ -11,31 +11,53 @@
 
 namespace ss {
 
+namespace {
+
 void make_strict(CLI::App& app) {
   app.set_help_flag();
   app.allow_extras();
   app.validate_positionals();
 }
 
-CLI::Option* add_value_flag(CLI::App& app, const std::string& name,
-                            std::function<void(const std::string&)> read) {
+}  // namespace
+
+CommandLine::CommandLine() : owned_(std::make_unique<CLI::App>()), app_(owned_.get()) {
+  make_strict(*app_);
+}
+
+CommandLine::CommandLine(CLI::App* nested) : app_(nested) { make_strict(*app_); }
+
+CommandLine::~CommandLine() = default;
+
+CommandLine& CommandLine::add_subcommand(const std::string& name) {
+  nested_.push_back(std::unique_ptr<CommandLine>(new CommandLine(app_->add_subcommand(name))));
+  return *nested_.back();
+}
+
+void CommandLine::require_subcommand() { app_->require_subcommand(1); }
+
+const std::string& CommandLine::name() const { return app_->get_name(); }
+
+void add_value_flag(CommandLine& command_line, const std::string& name,
+                    std::function<void(const std::string&)> read) {
   // trigger_on_parse: the reader runs at each occurrence, in command-line order.
-  return app.add_option_function<std::string>(name, std::move(read))->trigger_on_parse();
+  command_line.app().add_option_function<std::string>(name, std::move(read))->trigger_on_parse();
 }
 
-CLI::Option* add_switch(CLI::App& app, const std::string& name, bool& given) {
-  return app.add_flag(name, given)->disable_flag_override();
+void add_switch(CommandLine& command_line, const std::string& name, bool& given) {
+  command_line.app().add_flag(name, given)->disable_flag_override();
 }
 
-CLI::Option* add_positional(CLI::App& app, const std::string& name, std::string& into) {
+void add_positional(CommandLine& command_line, const std::string& name, std::string& into) {
   // A refused candidate is not taken as this positional; it stays unexpected.
   const CLI::Validator not_a_flag(
       [](std::string& s) { return s.empty() || s[0] == '-' ? std::string("a flag") : ""; }, "");
-  return app.add_option(name, into)->check(not_a_flag);
+  command_line.app().add_option(name, into)->check(not_a_flag);
 }
 
-CLI::Option* add_help_flag(CLI::App& app) {
-  return app.add_flag_callback("-h,--help", [] { throw CLI::CallForHelp(); })
+void add_help_flag(CommandLine& command_line) {
+  command_line.app()
+      .add_flag_callback("-h,--help", [] { throw CLI::CallForHelp(); })
       ->disable_flag_override()
       ->trigger_on_parse();
 }
@@ -49,7 +71,8 @@ long long integer_flag_value(const std::string& flag, const std::string& value, 
   return *n;
 }
 
-ArgsOutcome parse_args(CLI::App& app, const std::vector<std::string>& args) {
+ArgsOutcome parse_args(CommandLine& command_line, const std::vector<std::string>& args) {
+  CLI::App& app = command_line.app();
   std::vector<std::string> rest(args.rbegin(), args.rend());  // CLI11 eats from the back
   // An argument CLI11 set aside before the point of an error came first on the line.
   const auto first_set_aside = [&app]() -> std::optional<std::string> {

@@ -4,12 +4,41 @@
 // subcommands report in their own words (the first argument not accepted, a flag's own
 // refusal of its value, a call for help). Flags are read in command-line order, so the first
 // error on the line is the one reported, as the hand-written parsers did.
-#include <CLI/CLI.hpp>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
+namespace CLI {
+class App;
+}
+
 namespace ss {
+
+// One subcommand's command line: a CLI::App that declares no flag of its own (not even
+// --help), keeps arguments it does not know for parse_args to report, and refuses
+// positionals that start with '-' or are empty. CLI11's header costs about 10 s of compile
+// time per file at -O3, so only command_line.cpp includes it.
+class CommandLine {
+ public:
+  CommandLine();
+  ~CommandLine();
+  CommandLine(const CommandLine&) = delete;
+  CommandLine& operator=(const CommandLine&) = delete;
+
+  // A nested subcommand `name`, strict like this one; it lives as long as this command line.
+  CommandLine& add_subcommand(const std::string& name);
+  // Exactly one subcommand must be given.
+  void require_subcommand();
+  const std::string& name() const;
+  CLI::App& app() { return *app_; }
+
+ private:
+  explicit CommandLine(CLI::App* nested);
+  std::unique_ptr<CLI::App> owned_;
+  CLI::App* app_;
+  std::vector<std::unique_ptr<CommandLine>> nested_;
+};
 
 struct ArgsOutcome {
   enum class Kind {
@@ -22,21 +51,17 @@ struct ArgsOutcome {
   std::string text;
 };
 
-// An app for one subcommand: no flag of its own (not even --help), arguments it does not
-// know kept for parse_args to report, positionals that start with '-' or are empty refused.
-void make_strict(CLI::App& app);
-
 // `--name VALUE` (also `--name=VALUE`), repeatable; `read` runs as the flag is parsed and
 // refuses a bad value by throwing InputError. The value is taken as it is, even when it
 // starts with '-' (`--slurm-option --account=p`).
-CLI::Option* add_value_flag(CLI::App& app, const std::string& name,
-                            std::function<void(const std::string&)> read);
+void add_value_flag(CommandLine& app, const std::string& name,
+                    std::function<void(const std::string&)> read);
 // `--name`, without a value; repeatable.
-CLI::Option* add_switch(CLI::App& app, const std::string& name, bool& given);
+void add_switch(CommandLine& app, const std::string& name, bool& given);
 // A positional argument filled in order of declaration, in `into`.
-CLI::Option* add_positional(CLI::App& app, const std::string& name, std::string& into);
+void add_positional(CommandLine& app, const std::string& name, std::string& into);
 // `-h` and `--help`: parse_args reports Kind::help when they come before any error.
-CLI::Option* add_help_flag(CLI::App& app);
+void add_help_flag(CommandLine& app);
 
 // `value` as an integer in [lo, hi], else InputError "FLAG must be an integer in [lo, hi],
 // got "VALUE"" (no field: the text is the whole message).
@@ -44,7 +69,7 @@ long long integer_flag_value(const std::string& flag, const std::string& value, 
                              long long hi);
 
 // Parses `args` (the subcommand's arguments, without the binary and command names).
-ArgsOutcome parse_args(CLI::App& app, const std::vector<std::string>& args);
+ArgsOutcome parse_args(CommandLine& command_line, const std::vector<std::string>& args);
 
 // For a catch (...) around a subcommand's work: prints "spreadsense COMMAND: invalid input:
 // MESSAGE" for an InputError (exit code 2) or "spreadsense COMMAND: failed: MESSAGE" for any

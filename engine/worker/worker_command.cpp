@@ -47,8 +47,7 @@ int cmd_worker(const std::vector<std::string>& args) {
   std::string job, out_dir;
   int threads = 1;
   CheckpointOptions checkpoint;
-  CLI::App app;
-  make_strict(app);
+  CommandLine app;
   add_value_flag(app, "--job", [&job](const std::string& v) { job = v; });
   add_value_flag(app, "--out", [&out_dir](const std::string& v) { out_dir = v; });
   add_threads_flag(app, threads);

@@ -206,8 +206,7 @@ int cmd_calibrate(const std::vector<std::string>& args) {
   std::string file, db_path, id_text;
   std::size_t workers = 0;
   bool json_out = false;
-  CLI::App app;
-  make_strict(app);
+  CommandLine app;
   add_value_flag(app, "--db", [&db_path](const std::string& v) { db_path = v; });
   add_switch(app, "--json", json_out);
   if (showing) {

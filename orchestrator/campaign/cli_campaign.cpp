@@ -180,20 +180,18 @@ int cancel_campaign(const Args& a) {
 
 // The command line: `run` takes FILE and the executor flags, the others an ID; the first
 // argument names the subcommand (or asks for help).
-void declare_flags(CLI::App& app, Args& a, std::string& id_text) {
-  make_strict(app);
+void declare_flags(CommandLine& app, Args& a, std::string& id_text) {
   add_help_flag(app);
-  app.require_subcommand(1);
+  app.require_subcommand();
   for (const char* name : kSubcommands) {
-    CLI::App* sub = app.add_subcommand(name);
-    make_strict(*sub);
-    add_value_flag(*sub, "--db", [&a](const std::string& v) { a.db = v; });
-    add_switch(*sub, "--json", a.json_out);
-    if (sub->get_name() == "run") {
-      add_positional(*sub, "FILE", a.file);
-      campaign::add_executor_flags(*sub, a.executor);
+    CommandLine& sub = app.add_subcommand(name);
+    add_value_flag(sub, "--db", [&a](const std::string& v) { a.db = v; });
+    add_switch(sub, "--json", a.json_out);
+    if (sub.name() == "run") {
+      add_positional(sub, "FILE", a.file);
+      campaign::add_executor_flags(sub, a.executor);
     } else {
-      add_positional(*sub, "ID", id_text);
+      add_positional(sub, "ID", id_text);
     }
   }
 }
@@ -215,7 +213,7 @@ int cmd_campaign(const std::vector<std::string>& args) {
   if (!help &&
       std::find(std::begin(kSubcommands), std::end(kSubcommands), a.sub) == std::end(kSubcommands))
     return bad("unknown subcommand \"" + a.sub + "\"");
-  CLI::App app;
+  CommandLine app;
   std::string id_text;
   declare_flags(app, a, id_text);
   const ArgsOutcome parsed = parse_args(app, args);

@@ -87,7 +87,7 @@ bool is_executor_flag(const std::string& arg) {
   return false;
 }
 
-void add_executor_flags(CLI::App& app, ExecutorSettings& s) {
+void add_executor_flags(CommandLine& app, ExecutorSettings& s) {
   for (const char* flag : kExecutorFlags)
     add_value_flag(app, flag, [flag, &s](const std::string& v) { read_executor_flag(flag, v, s); });
 }

@@ -8,8 +8,8 @@
 #include "orchestrator/execution/executor.hpp"
 #include "orchestrator/execution/slurm_executor.hpp"
 
-namespace CLI {
-class App;
+namespace ss {
+class CommandLine;
 }
 
 namespace ss::campaign {
@@ -29,7 +29,7 @@ const char* executor_usage();
 // Declares the executor flags on a subcommand's command line (engine/util/command_line.hpp):
 // each is read into `s` as it is parsed, and a bad value is refused with InputError naming
 // the flag and what it accepts.
-void add_executor_flags(CLI::App& app, ExecutorSettings& s);
+void add_executor_flags(CommandLine& app, ExecutorSettings& s);
 // Whether `arg` is one of those flags (each takes a value: a command line that ends with one
 // is refused with InputError(flag, "needs a value")).
 bool is_executor_flag(const std::string& arg);

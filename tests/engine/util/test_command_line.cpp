@@ -16,8 +16,7 @@ struct Flags {
 };
 
 ArgsOutcome parse(const std::vector<std::string>& args, Flags& f, bool with_help = false) {
-  CLI::App app;
-  make_strict(app);
+  CommandLine app;
   if (with_help) add_help_flag(app);
   add_positional(app, "FILE", f.file);
   add_value_flag(app, "--out", [&f](const std::string& v) { f.out = v; });
