@@ -24,7 +24,7 @@ file(GLOB SS_FUZZ_PARSER_SOURCES CONFIGURE_DEPENDS
      ${SS_ROOT}/engine/worker/*.cpp ${SS_ROOT}/orchestrator/designs/*.cpp)
 list(APPEND SS_FUZZ_PARSER_SOURCES
      ${SS_ROOT}/orchestrator/campaign/campaign_spec.cpp
-     ${SS_ROOT}/orchestrator/calibration/calibration_spec.cpp ${SS_ROOT}/orchestrator/sha256.cpp)
+     ${SS_ROOT}/orchestrator/calibration/calibration_spec.cpp)
 file(GLOB_RECURSE SS_FUZZ_SCENES CONFIGURE_DEPENDS ${SS_ROOT}/engine/scenes/*.cpp)
 # Linked, never run while parsing: the DEM kernel, the analysis and the sensitivity analysers
 # the design registry's entries call.
