@@ -62,10 +62,12 @@ term_past() {
 
 read -r steps rest_end settle_start _ <<< "$(phases smoke.json straight)"
 
-# Stopped by SIGTERM every second of wall time until a run completes (each resume continues
-# from the checkpoint the stop wrote).
+# Stopped by SIGTERM after each second of wall time, up to 12 times (each resume continues from
+# the checkpoint the stop wrote), then left to complete: however slow a busy machine makes the
+# run, it ends.
 stops=0
-for attempt in $(seq 1 60); do
+rc=4
+for attempt in $(seq 1 12); do
   "$bin" sim smoke.json --out stopped --quiet --checkpoint ck --checkpoint-every-steps 4000 \
     > /dev/null 2>> stopped.err &
   pid=$!
@@ -77,6 +79,10 @@ for attempt in $(seq 1 60); do
   [ "$rc" = 4 ] || { fail "a stopped run exited with $rc, not 4 (cancelled)"; break; }
   stops=$((stops + 1))
 done
+if [ "$rc" = 4 ]; then
+  "$bin" sim smoke.json --out stopped --quiet --checkpoint ck --checkpoint-every-steps 4000 \
+    > /dev/null 2>> stopped.err || fail "the run resumed after $stops stops did not complete"
+fi
 echo "stopped $stops times, then completed; resumed at:" \
   "$(grep -o 'step [0-9]*' stopped.err | tr '\n' ' ') of $steps (rest until $rest_end, settle from $settle_start)"
 [ "$stops" -ge 2 ] || fail "expected at least two stops (the run finished in under 2 s?)"
